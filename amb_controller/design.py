@@ -1,0 +1,56 @@
+"""Small functional API for the linear view of the AMB + digital PID loop.
+
+The loop is linear about the centre: the AMB gives f = -k_v V_c + k_s z (amb_plant.magnetic.linearise);
+the controller samples z every T, computes V_c with G(z) (amb_controller.pid), delays it ``delay``
+samples and holds it (zero-order hold). For a sinusoid at omega the hold's fundamental is
+(1 - exp(-i omega T)) / (i omega T), so the bearing acts on the rotor as a complex dynamic stiffness
+
+    D(omega) = k_v G(e^{i omega T}) e^{-i omega T delay} (1 - e^{-i omega T}) / (i omega T) - k_s,
+
+whose real part is the linearised radial stiffness [N/m] and imaginary part / omega the damping [N s/m].
+"""
+
+from __future__ import annotations
+
+import cmath
+
+from .pid import PIDGains
+
+
+def pid_response(gains: PIDGains, omega: float) -> complex:
+    """G(e^{i omega T}) of the PID law in its linear range [V/m]."""
+    z = cmath.exp(1j * omega * gains.dt)
+    zi = 1.0 / z
+    deriv = (1.0 - zi) / (gains.derivative_tau + gains.dt - gains.derivative_tau * zi)
+    return gains.kp + gains.ki * gains.dt * z / (z - 1.0) + gains.kd * deriv
+
+
+def hold_and_delay(omega: float, dt: float, delay: int) -> complex:
+    """Fundamental gain of a ``delay``-sample delay followed by a zero-order hold."""
+    x = omega * dt
+    return cmath.exp(-1j * x * delay) * (1.0 - cmath.exp(-1j * x)) / (1j * x)
+
+
+def dynamic_stiffness(gains: PIDGains, k_v: float, k_s: float, omega: float, delay: int) -> complex:
+    """D(omega) [N/m] of AMB + PID (module doc): stiffness = D.real, damping = D.imag / omega."""
+    return k_v * pid_response(gains, omega) * hold_and_delay(omega, gains.dt, delay) - k_s
+
+
+def design_pd(stiffness: float, damping: float, omega: float, k_v: float, k_s: float, *, ki: float,
+              derivative_tau: float, dt: float, u_max: float, integral_limit: float, delay: int) -> PIDGains:
+    """Gains kp, kd that give exactly ``stiffness`` [N/m] and ``damping`` [N s/m] at ``omega`` [rad/s].
+
+    D is affine in kp and kd, so the two real conditions are solved directly.
+    """
+    base = PIDGains(0.0, ki, 0.0, derivative_tau, dt, u_max, integral_limit)
+    need = (stiffness + 1j * omega * damping + k_s) / (k_v * hold_and_delay(omega, dt, delay)) - pid_response(base, omega)
+    d_only = pid_response(PIDGains(0.0, 0.0, 1.0, derivative_tau, dt, u_max, integral_limit), omega)
+    kd = need.imag / d_only.imag
+    kp = need.real - kd * d_only.real
+    return PIDGains(kp, ki, kd, derivative_tau, dt, u_max, integral_limit)
+
+
+def synchronous_response(mass: float, eccentricity: float, omega: float, phase: float, D: complex) -> complex:
+    """Linear steady unbalance response x + i y amplitude [m] of a rigid rotor on dynamic stiffness D:
+    (D - m omega^2) X = m e omega^2 e^{i phase}."""
+    return mass * eccentricity * omega**2 * cmath.exp(1j * phase) / (D - mass * omega**2)

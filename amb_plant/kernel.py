@@ -1,0 +1,216 @@
+"""Compiled (numba) kernel: equations of motion (eq 7), one 100 us tick, and the headless loop.
+
+State vector s [m, m/s]: rotor x, y, vx, vy, then auxiliary bearing x, y, vx, vy (fixed frame, relative
+to the housing). Within a tick the control voltages are held (zero-order hold) and the state is advanced
+by ``n_sub`` classical RK4 substeps. The stiff part is the bearing mass: on its mount it is over-damped
+with time constants 14 and 36 us, and between contact and mount it rings near 16 kHz, so one explicit
+step of 100 us is unstable; 16 substeps of 6.25 us keep |h lambda| < 0.7, where RK4 is accurate.
+Convergence with the substep is tested (test/test_convergence.py).
+
+Forces on the rotor: eq 6 per axis, Hertz contact (eq 3) along the normal n from bearing to rotor
+centre, Coulomb friction mu f_c against the slip velocity of the rotor surface over the bearing at the
+contact point, (v_r - v_b).t + Omega R_r with t = n rotated +90 deg (its sign smoothed over
+``slip_smoothing`` m/s), unbalance m_r e Omega^2 at angle Omega t + phi, and the inertial force of a
+base half-sine acceleration pulse. The bearing gets the opposite contact and friction forces, its mount
+k_b, c_b, and its own inertial force.
+
+Contact episodes are tracked at substep resolution; onset and end times are interpolated linearly in
+the penetration between substeps.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from amb_controller.pid import pid_update as _pid_update_py
+
+from .contact import contact_force
+from .magnetic import amb_force
+
+pid_update = njit(cache=True)(_pid_update_py)
+
+# parameter vector layout
+(M_R, R_R, ECC, PHI, OMEGA, M_B, C_B, K_B, C_R, MU, V_EPS, A_H, B_H,
+ C_M, K_M, K_F, V_0, DT, N_SUB, PULSE_T0, PULSE_T, PULSE_AX, PULSE_AY) = range(23)
+N_PARAMS = 23
+
+# state vector layout
+XR, YR, VXR, VYR, XB, YB, VXB, VYB = range(8)
+
+# contact monitor layout: in contact now, last penetration and its time, episode count, current episode's
+# start and peak, end time of the last finished episode, largest force so far, current force
+MON_IN, MON_PEN, MON_T, MON_COUNT, MON_START, MON_PEAK, MON_LAST_END, MON_MAX, MON_FORCE = range(9)
+MON_SIZE = 9
+
+# record columns (one row per tick, sampled at the tick's start unless noted)
+(R_T, R_XR, R_YR, R_VXR, R_VYR, R_XB, R_YB, R_FC, R_FPEAK, R_VCX, R_VCY, R_CONTACT) = range(12)
+REC_COLUMNS = ("t", "x_r", "y_r", "vx_r", "vy_r", "x_b", "y_b", "f_c", "f_peak", "v_cx", "v_cy", "contact")
+# f_peak: largest force during the tick; v_cx, v_cy: voltages held during the tick; contact: share of it in contact
+
+
+def new_monitor() -> np.ndarray:
+    mon = np.zeros(MON_SIZE)
+    mon[MON_LAST_END] = np.nan
+    return mon
+
+
+@njit(cache=True)
+def derivs(t, xr, yr, vxr, vyr, xb, yb, vxb, vyb, vcx, vcy, p):
+    """Time derivatives of the state (eq 7) plus the normal force f_c [N] and the penetration [m]."""
+    dx = xr - xb
+    dy = yr - yb
+    dr = math.sqrt(dx * dx + dy * dy)
+    pen = dr - p[C_R]
+    fx = 0.0
+    fy = 0.0
+    fc = 0.0
+    if pen > 0.0:
+        fc = contact_force(pen, p[A_H], p[B_H])
+        nx = dx / dr
+        ny = dy / dr
+        slip = -(vxr - vxb) * ny + (vyr - vyb) * nx + p[OMEGA] * p[R_R]
+        ff = p[MU] * fc * slip / math.sqrt(slip * slip + p[V_EPS] * p[V_EPS])
+        fx = -fc * nx + ff * ny
+        fy = -fc * ny - ff * nx
+    ang = p[OMEGA] * t + p[PHI]
+    unb = p[M_R] * p[ECC] * p[OMEGA] * p[OMEGA]
+    bx = 0.0
+    by = 0.0
+    if p[PULSE_T] > 0.0 and p[PULSE_T0] <= t <= p[PULSE_T0] + p[PULSE_T]:
+        w = math.sin(math.pi * (t - p[PULSE_T0]) / p[PULSE_T])
+        bx = p[PULSE_AX] * w
+        by = p[PULSE_AY] * w
+    fmx = amb_force(xr, vcx, p[C_M], p[K_M], p[K_F], p[V_0])
+    fmy = amb_force(yr, vcy, p[C_M], p[K_M], p[K_F], p[V_0])
+    axr = (fmx + fx + unb * math.cos(ang)) / p[M_R] - bx
+    ayr = (fmy + fy + unb * math.sin(ang)) / p[M_R] - by
+    axb = (-fx - p[C_B] * vxb - p[K_B] * xb) / p[M_B] - bx
+    ayb = (-fy - p[C_B] * vyb - p[K_B] * yb) / p[M_B] - by
+    return vxr, vyr, axr, ayr, vxb, vyb, axb, ayb, fc, pen
+
+
+@njit(cache=True)
+def state_force(s, p):
+    """Normal contact force [N] in state ``s``."""
+    dr = math.hypot(s[XR] - s[XB], s[YR] - s[YB])
+    return contact_force(dr - p[C_R], p[A_H], p[B_H])
+
+
+@njit(cache=True)
+def _watch(t, fc, pen, mon, episodes):
+    """Update the contact monitor and episode table with the sample (t, f_c, penetration)."""
+    inside = pen > 0.0
+    if inside and mon[MON_IN] == 0.0:
+        t_on = t
+        if mon[MON_PEN] < 0.0:
+            t_on = mon[MON_T] + (t - mon[MON_T]) * mon[MON_PEN] / (mon[MON_PEN] - pen)
+        mon[MON_IN] = 1.0
+        mon[MON_START] = t_on
+        mon[MON_PEAK] = fc
+        k = int(mon[MON_COUNT])
+        if k < episodes.shape[0]:
+            episodes[k, 0] = t_on
+            episodes[k, 1] = np.nan
+            episodes[k, 2] = fc
+        mon[MON_COUNT] += 1.0
+    elif inside:
+        if fc > mon[MON_PEAK]:
+            mon[MON_PEAK] = fc
+            k = int(mon[MON_COUNT]) - 1
+            if k < episodes.shape[0]:
+                episodes[k, 2] = fc
+    elif mon[MON_IN] == 1.0:
+        t_off = mon[MON_T] + (t - mon[MON_T]) * mon[MON_PEN] / (mon[MON_PEN] - pen)
+        mon[MON_IN] = 0.0
+        mon[MON_LAST_END] = t_off
+        k = int(mon[MON_COUNT]) - 1
+        if k < episodes.shape[0]:
+            episodes[k, 1] = t_off
+    if fc > mon[MON_MAX]:
+        mon[MON_MAX] = fc
+    mon[MON_PEN] = pen
+    mon[MON_T] = t
+    mon[MON_FORCE] = fc
+
+
+@njit(cache=True)
+def advance(t, s, vcx, vcy, p, mon, episodes):
+    """Advance ``s`` in place over one tick from time t [s] with voltages held; returns (peak f_c, contact share)."""
+    n = int(p[N_SUB])
+    h = p[DT] / n
+    peak = 0.0
+    inside = 0
+    xr, yr, vxr, vyr, xb, yb, vxb, vyb = s[0], s[1], s[2], s[3], s[4], s[5], s[6], s[7]
+    for i in range(n):
+        ti = t + i * h
+        a1 = derivs(ti, xr, yr, vxr, vyr, xb, yb, vxb, vyb, vcx, vcy, p)
+        _watch(ti, a1[8], a1[9], mon, episodes)
+        if a1[8] > peak:
+            peak = a1[8]
+        if a1[9] > 0.0:
+            inside += 1
+        q = 0.5 * h
+        a2 = derivs(ti + q, xr + q * a1[0], yr + q * a1[1], vxr + q * a1[2], vyr + q * a1[3],
+                    xb + q * a1[4], yb + q * a1[5], vxb + q * a1[6], vyb + q * a1[7], vcx, vcy, p)
+        a3 = derivs(ti + q, xr + q * a2[0], yr + q * a2[1], vxr + q * a2[2], vyr + q * a2[3],
+                    xb + q * a2[4], yb + q * a2[5], vxb + q * a2[6], vyb + q * a2[7], vcx, vcy, p)
+        a4 = derivs(ti + h, xr + h * a3[0], yr + h * a3[1], vxr + h * a3[2], vyr + h * a3[3],
+                    xb + h * a3[4], yb + h * a3[5], vxb + h * a3[6], vyb + h * a3[7], vcx, vcy, p)
+        w = h / 6.0
+        xr += w * (a1[0] + 2.0 * a2[0] + 2.0 * a3[0] + a4[0])
+        yr += w * (a1[1] + 2.0 * a2[1] + 2.0 * a3[1] + a4[1])
+        vxr += w * (a1[2] + 2.0 * a2[2] + 2.0 * a3[2] + a4[2])
+        vyr += w * (a1[3] + 2.0 * a2[3] + 2.0 * a3[3] + a4[3])
+        xb += w * (a1[4] + 2.0 * a2[4] + 2.0 * a3[4] + a4[4])
+        yb += w * (a1[5] + 2.0 * a2[5] + 2.0 * a3[5] + a4[5])
+        vxb += w * (a1[6] + 2.0 * a2[6] + 2.0 * a3[6] + a4[6])
+        vyb += w * (a1[7] + 2.0 * a2[7] + 2.0 * a3[7] + a4[7])
+    s[0], s[1], s[2], s[3], s[4], s[5], s[6], s[7] = xr, yr, vxr, vyr, xb, yb, vxb, vyb
+    return peak, inside / n
+
+
+@njit(cache=True)
+def record_sample(row, t, s, p):
+    """Fill the sampled columns of one record row at time t."""
+    row[R_T] = t
+    row[R_XR] = s[XR]
+    row[R_YR] = s[YR]
+    row[R_VXR] = s[VXR]
+    row[R_VYR] = s[VYR]
+    row[R_XB] = s[XB]
+    row[R_YB] = s[YB]
+    row[R_FC] = state_force(s, p)
+
+
+@njit(cache=True)
+def run_pid(s, p, gains, pid_x, pid_y, delay, k0, n_ticks, kick_tick, kick_vx, kick_vy, mon, episodes, rec):
+    """Headless closed loop: ticks k0 .. k0 + n_ticks - 1 with the PID law in-kernel.
+
+    Each tick: apply the velocity kick if this is ``kick_tick``, sample, run the PID on the sample, apply
+    the command answering sample k - delay (``pending`` carries it), advance, record into ``rec``.
+    ``pid_x``/``pid_y`` hold each axis' PID state then the pending command; all arrays change in place.
+    """
+    dt = p[DT]
+    for j in range(n_ticks):
+        k = k0 + j
+        t = k * dt
+        if k == kick_tick:
+            s[VXR] += kick_vx
+            s[VYR] += kick_vy
+        ux = pid_update(gains, pid_x, s[XR])
+        uy = pid_update(gains, pid_y, s[YR])
+        if delay == 1:
+            ux, pid_x[-1] = pid_x[-1], ux
+            uy, pid_y[-1] = pid_y[-1], uy
+        ux = min(max(ux, -p[V_0]), p[V_0])
+        uy = min(max(uy, -p[V_0]), p[V_0])
+        row = rec[j]
+        record_sample(row, t, s, p)
+        peak, share = advance(t, s, ux, uy, p, mon, episodes)
+        row[R_FPEAK] = peak
+        row[R_VCX] = ux
+        row[R_VCY] = uy
+        row[R_CONTACT] = share

@@ -1,0 +1,234 @@
+"""Parameter schema: every model, controller and run setting, with SI unit, range and paper symbol.
+
+A configuration is a flat mapping ``"section.name" -> value``; YAML files nest the same keys
+(``rotor: {mass: 20.0}``). The paper's notation symbols (``m_r``, ``c_r``, ``beta`` ...) are accepted as
+aliases wherever a key is. Angles given in degrees carry ``_deg`` in their key.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Iterable, Mapping
+
+import yaml
+
+INF = math.inf
+
+
+class ParameterError(ValueError):
+    """A parameter has an unknown key, a wrong type or a value outside its allowed range."""
+
+
+@dataclass(frozen=True)
+class Param:
+    """One setting: its key, default, SI unit, closed/open range and the paper's symbol."""
+
+    key: str
+    default: Any
+    unit: str
+    lo: float = -INF
+    hi: float = INF
+    doc: str = ""
+    symbol: str | None = None
+    lo_open: bool = False
+    hi_open: bool = False
+    kind: type = float
+    choices: tuple = ()
+
+    def range_text(self) -> str:
+        if self.choices:
+            return "one of " + ", ".join(map(str, self.choices))
+        left = "(" if self.lo_open else "["
+        right = ")" if self.hi_open else "]"
+        return f"{left}{_fmt(self.lo)}, {_fmt(self.hi)}{right}" + (f" {self.unit}" if self.unit else "")
+
+    def check(self, value: Any) -> Any:
+        """Coerce ``value`` to this parameter's type and check its range; raise ParameterError if not."""
+        name = self.key + (f" ({self.symbol})" if self.symbol else "")
+        if self.choices:
+            if value not in self.choices:
+                raise ParameterError(f"{name} = {value!r} is not allowed: {self.range_text()}")
+            return value
+        try:
+            if self.kind is int:
+                if isinstance(value, float) and not value.is_integer():
+                    raise ValueError
+                v = int(value)
+            else:
+                v = float(value)
+        except (TypeError, ValueError):
+            raise ParameterError(f"{name} = {value!r} is not a {self.kind.__name__}: allowed {self.range_text()}") from None
+        bad = (
+            not math.isfinite(v)
+            or v < self.lo or v > self.hi
+            or (self.lo_open and v == self.lo) or (self.hi_open and v == self.hi)
+        )
+        if bad:
+            raise ParameterError(f"{name} = {value!r} is out of range: allowed {self.range_text()}")
+        return v
+
+
+def _fmt(x: float) -> str:
+    return "inf" if x == INF else "-inf" if x == -INF else f"{x:g}"
+
+
+P = Param
+_POS = dict(lo=0.0, lo_open=True)
+_NONNEG = dict(lo=0.0)
+
+SCHEMA: tuple[Param, ...] = (
+    # rotor section (paper case-study data)
+    P("rotor.mass", 20.0, "kg", hi=1e5, doc="rotor mass", symbol="m_r", **_POS),
+    P("rotor.radius", 0.0445, "m", hi=10.0, doc="rotor journal radius", symbol="R_r", **_POS),
+    P("rotor.eccentricity", 2.0e-4, "m", hi=0.01, doc="unbalance eccentricity", symbol="e", **_NONNEG),
+    P("rotor.unbalance_phase", 0.0, "rad", lo=-2 * math.pi, hi=2 * math.pi, doc="unbalance phase", symbol="phi"),
+    P("rotor.speed", 1000.0, "rad/s", lo=-1e5, hi=1e5, doc="rotor angular speed (sign = spin direction)", symbol="Omega"),
+    P("rotor.youngs_modulus", 2.1e11, "Pa", hi=1e13, doc="rotor Young's modulus", symbol="E_r", **_POS),
+    P("rotor.poisson_ratio", 0.3, "", lo=0.0, hi=0.5, hi_open=True, doc="rotor Poisson's ratio", symbol="nu_r"),
+    P("rotor.conductivity", 35.0, "W/m/K", hi=1e4, doc="rotor thermal conductivity", symbol="K_r", **_POS),
+    P("rotor.diffusivity", 8.9e-6, "m^2/s", hi=1.0, doc="rotor thermal diffusivity", symbol="kappa_r", **_POS),
+    # auxiliary (touchdown) bearing on its resilient mount
+    P("bearing.mass", 0.1, "kg", hi=1e4, doc="auxiliary bearing mass", symbol="m_b", **_POS),
+    P("bearing.radius", 0.045, "m", hi=10.0, doc="auxiliary bearing bore radius", symbol="R_b", **_POS),
+    P("bearing.length", 0.010, "m", hi=10.0, doc="auxiliary bearing axial length", symbol="l_b", **_POS),
+    P("bearing.damping", 1.0e4, "N s/m", hi=1e9, doc="mount viscous damping", symbol="c_b", **_NONNEG),
+    P("bearing.stiffness", 2.0e8, "N/m", hi=1e12, doc="mount stiffness", symbol="k_b", **_POS),
+    P("bearing.youngs_modulus", 2.1e11, "Pa", hi=1e13, doc="bearing Young's modulus", symbol="E_b", **_POS),
+    P("bearing.poisson_ratio", 0.3, "", lo=0.0, hi=0.5, hi_open=True, doc="bearing Poisson's ratio", symbol="nu_b"),
+    P("bearing.conductivity", 35.0, "W/m/K", hi=1e4, doc="bearing thermal conductivity", symbol="K_b", **_POS),
+    P("bearing.diffusivity", 8.9e-6, "m^2/s", hi=1.0, doc="bearing thermal diffusivity", symbol="kappa_b", **_POS),
+    P("bearing.clearance", 5.0e-4, "m", hi=0.1, doc="rotor/auxiliary bearing radial clearance", symbol="c_r", **_POS),
+    P("bearing.friction", 0.1, "", lo=0.0, hi=2.0, doc="Coulomb friction coefficient", symbol="mu"),
+    P("bearing.slip_smoothing", 1.0e-3, "m/s", hi=10.0, doc="slip speed below which the friction sign is smoothed", **_POS),
+    # magnetic bearing, eq 6 (constants chosen here: see docs/linearisation.md)
+    P("amb.clearance", 8.0e-4, "m", hi=0.1, doc="rotor/magnetic bearing radial clearance", symbol="c_m", **_POS),
+    P("amb.k_m", 1.28e-6, "N m^2/V^2", hi=1.0, doc="force coefficient", **_POS),
+    P("amb.k_f", 1.28e-9, "m^2/V^2", hi=1.0, doc="saturation coefficient (saturation force k_m/k_f)", **_POS),
+    P("amb.bias_voltage", 10.0, "V", hi=1e4, doc="reference voltage V_0 (|V_c| is clamped to it)", **_POS),
+    # PID controller (amb_controller.pid), acts on displacement in metres, outputs V_c in volts
+    P("controller.kp", 24796.5, "V/m", lo=0.0, hi=1e9, doc="proportional gain"),
+    P("controller.ki", 1.0e5, "V/(m s)", lo=0.0, hi=1e12, doc="integral gain"),
+    P("controller.kd", 18.251, "V s/m", lo=0.0, hi=1e6, doc="derivative gain"),
+    P("controller.derivative_tau", 5.0e-5, "s", lo=0.0, hi=1.0, doc="derivative filter time constant"),
+    P("controller.integral_limit", 5.0, "V", lo=0.0, hi=1e4, doc="bound on the integral term's output"),
+    P("controller.delay_samples", 1, "samples", lo=0, hi=1, doc="command delay (1 = real digital controller)", kind=int),
+    # initial conditions, eq 8
+    P("initial.x_r", -5.0e-4, "m", lo=-0.1, hi=0.1, doc="initial rotor x displacement", symbol="x_r0"),
+    P("initial.y_r", 0.0, "m", lo=-0.1, hi=0.1, doc="initial rotor y displacement", symbol="y_r0"),
+    P("initial.speed", 0.2, "m/s", lo=0.0, hi=100.0, doc="initial rotor speed", symbol="V"),
+    P("initial.beta_deg", 135.0, "deg", lo=-360.0, hi=360.0, doc="initial angle of incidence from the x axis", symbol="beta"),
+    # a shock applied during the run
+    P("shock.kind", "none", "", doc="none, velocity (step V at beta) or pulse (base half-sine)", kind=str,
+      choices=("none", "velocity", "pulse")),
+    P("shock.time", 0.0, "s", lo=0.0, hi=1e6, doc="time the shock is applied (pulse start)"),
+    P("shock.speed", 0.2, "m/s", lo=0.0, hi=100.0, doc="velocity step magnitude"),
+    P("shock.beta_deg", 135.0, "deg", lo=-360.0, hi=360.0, doc="velocity step direction from the x axis"),
+    P("shock.peak_g", 10.0, "g", lo=0.0, hi=1e4, doc="base half-sine peak acceleration (g = 9.80665 m/s^2)"),
+    P("shock.duration", 5.0e-3, "s", hi=10.0, doc="base half-sine duration", **_POS),
+    P("shock.direction_deg", 0.0, "deg", lo=-360.0, hi=360.0, doc="base acceleration direction from the x axis"),
+    # run
+    P("sim.duration", 0.6, "s", hi=1e6, doc="simulated time", **_POS),
+    P("sim.rate_hz", 10000.0, "Hz", lo=100.0, hi=1e6, doc="logical tick rate (controller sample rate)"),
+    P("sim.substeps", 16, "", lo=1, hi=10000, doc="RK4 substeps per tick while the contact is stiff", kind=int),
+    P("sim.window", 0.1, "s", hi=1e6, doc="end window for steady values and the outcome", **_POS),
+    # flash temperature, eqs 10-11
+    P("flash.f_c", 15000.0, "N", hi=1e7, doc="steady normal contact force", symbol="f_c", **_POS),
+    P("flash.omega_c", 0.0, "rad/s", lo=0.0, hi=1e6, doc="angular slip speed (0 = use |rotor.speed|)"),
+    P("flash.points", 201, "", lo=3, hi=100001, doc="points over -1 <= s/a <= 1", kind=int),
+)
+
+BY_KEY: dict[str, Param] = {p.key: p for p in SCHEMA}
+ALIASES: dict[str, str] = {p.symbol: p.key for p in SCHEMA if p.symbol}
+
+
+def resolve(key: str) -> Param:
+    """The Param for a key or paper symbol; ParameterError naming close keys if unknown."""
+    key = ALIASES.get(key, key)
+    if key not in BY_KEY:
+        near = [k for k in BY_KEY if key.split(".")[-1] in k] or sorted(ALIASES)
+        raise ParameterError(f"unknown parameter {key!r}: known keys include {', '.join(near[:8])}")
+    return BY_KEY[key]
+
+
+def flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    """Nested mapping -> flat ``section.name`` mapping."""
+    flat: dict[str, Any] = {}
+    for k, v in tree.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, Mapping):
+            flat.update(flatten(v, key + "."))
+        else:
+            flat[key] = v
+    return flat
+
+
+class Config(Mapping[str, Any]):
+    """A validated, immutable set of parameter values (every key of SCHEMA, SI units)."""
+
+    def __init__(self, values: Mapping[str, Any] | None = None):
+        merged = {p.key: p.default for p in SCHEMA}
+        for k, v in (values or {}).items():
+            p = resolve(k)
+            merged[p.key] = p.check(v)
+        self._v = merged
+        _check_relations(self._v)
+
+    def __getitem__(self, key: str) -> Any:
+        return self._v[resolve(key).key]
+
+    def __iter__(self):
+        return iter(self._v)
+
+    def __len__(self) -> int:
+        return len(self._v)
+
+    def replace(self, **changes: Any) -> "Config":
+        """A new Config with ``changes`` (keys may use ``__`` for ``.``, or be paper symbols)."""
+        return self.with_values({k.replace("__", "."): v for k, v in changes.items()})
+
+    def with_values(self, changes: Mapping[str, Any]) -> "Config":
+        return Config({**self._v, **changes})
+
+    @classmethod
+    def load(cls, path: str | Path | None = None, overrides: Iterable[str] = ()) -> "Config":
+        """Defaults, then the YAML file at ``path``, then ``key=value`` strings (values parsed as YAML)."""
+        values: dict[str, Any] = {}
+        if path is not None:
+            path = Path(path)
+            if not path.is_file():
+                raise ParameterError(f"config file {str(path)!r} does not exist")
+            tree = yaml.safe_load(path.read_text()) or {}
+            if not isinstance(tree, Mapping):
+                raise ParameterError(f"config file {str(path)!r} must hold a mapping of sections")
+            values.update(flatten(tree))
+        for item in overrides:
+            key, sep, text = item.partition("=")
+            if not sep:
+                raise ParameterError(f"--set {item!r} must look like key=value")
+            values[resolve(key.strip()).key] = yaml.safe_load(text)
+        return cls(values)
+
+
+def _check_relations(v: Mapping[str, Any]) -> None:
+    c_r, c_m = v["bearing.clearance"], v["amb.clearance"]
+    if not c_r < c_m:
+        raise ParameterError(
+            f"bearing.clearance (c_r) = {c_r:g} must be below amb.clearance (c_m) = {c_m:g}: allowed c_r < c_m"
+        )
+    if not v["rotor.radius"] < v["bearing.radius"]:
+        raise ParameterError(
+            f"rotor.radius (R_r) = {v['rotor.radius']:g} must be below bearing.radius (R_b) = {v['bearing.radius']:g}"
+        )
+    if not c_r < v["bearing.radius"]:
+        raise ParameterError(f"bearing.clearance (c_r) = {c_r:g} must be below bearing.radius (R_b)")
+    r0 = math.hypot(v["initial.x_r"], v["initial.y_r"])
+    if not r0 < c_m:
+        raise ParameterError(
+            f"initial rotor radius hypot(x_r0, y_r0) = {r0:g} m is out of range: allowed [0, c_m = {c_m:g}) m"
+        )
+    if v["sim.window"] > v["sim.duration"]:
+        raise ParameterError(
+            f"sim.window = {v['sim.window']:g} is out of range: allowed (0, sim.duration = {v['sim.duration']:g}] s"
+        )

@@ -1,0 +1,138 @@
+"""The plant: rotor, auxiliary bearing and AMB, advanced one logical tick at a time.
+
+``Plant`` is what the ROS plant node and any Python controller loop drive: ``sample()`` gives what the
+sensors see at the current tick, ``step(v_cx, v_cy)`` holds the voltages over one tick. It owns
+logical time (tick k is at t = k / rate). Shocks can be applied at any tick.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from . import kernel as K
+from .contact import hertz_constants
+from .params import Config
+
+G0 = 9.80665  # standard gravity [m/s^2]
+EPISODE_CAPACITY = 100_000
+
+
+def pack(cfg: Config) -> np.ndarray:
+    """The kernel's parameter vector for a Config (layout in amb_plant.kernel)."""
+    h = hertz_constants(cfg["R_r"], cfg["R_b"], cfg["l_b"], cfg["c_r"], cfg["E_r"], cfg["E_b"], cfg["nu_r"], cfg["nu_b"])
+    p = np.zeros(K.N_PARAMS)
+    p[K.M_R], p[K.R_R], p[K.ECC], p[K.PHI], p[K.OMEGA] = cfg["m_r"], cfg["R_r"], cfg["e"], cfg["phi"], cfg["Omega"]
+    p[K.M_B], p[K.C_B], p[K.K_B], p[K.C_R], p[K.MU] = cfg["m_b"], cfg["c_b"], cfg["k_b"], cfg["c_r"], cfg["mu"]
+    p[K.V_EPS], p[K.A_H], p[K.B_H] = cfg["bearing.slip_smoothing"], h.a_coef, h.b_coef
+    p[K.C_M], p[K.K_M], p[K.K_F], p[K.V_0] = cfg["c_m"], cfg["amb.k_m"], cfg["amb.k_f"], cfg["amb.bias_voltage"]
+    p[K.DT], p[K.N_SUB] = 1.0 / cfg["sim.rate_hz"], cfg["sim.substeps"]
+    return p
+
+
+class Sample(NamedTuple):
+    """What the sensors report at one tick: time [s], displacements [m], spin angle [rad], speed [rad/s]."""
+
+    tick: int
+    t: float
+    x: float
+    y: float
+    spin_angle: float
+    spin_speed: float
+
+
+class Plant:
+    """Rotor / auxiliary bearing / AMB plant at a fixed logical rate, starting from eq 8's conditions."""
+
+    def __init__(self, cfg: Config, episode_capacity: int = EPISODE_CAPACITY):
+        self.cfg = cfg
+        self.p = pack(cfg)
+        self.dt = float(self.p[K.DT])
+        self.episodes = np.full((episode_capacity, 3), np.nan)
+        self.reset()
+
+    def reset(self) -> None:
+        """Back to tick 0 and the initial conditions of eq 8; contact history cleared."""
+        c = self.cfg
+        beta = math.radians(c["beta"])
+        self.state = np.array([c["x_r0"], c["y_r0"], c["V"] * math.cos(beta), c["V"] * math.sin(beta), 0, 0, 0, 0], float)
+        self.tick = 0
+        self.monitor = K.new_monitor()
+        self.episodes[:] = np.nan
+        self.p[K.PULSE_T] = 0.0
+        self.last_peak = 0.0
+        self.last_contact_share = 0.0
+        self.applied = (0.0, 0.0)
+
+    @property
+    def t(self) -> float:
+        """Logical time of the current tick [s]."""
+        return self.tick * self.dt
+
+    def sample(self) -> Sample:
+        """The sensor reading at the current tick (true displacement; noise is the node's business)."""
+        omega = self.p[K.OMEGA]
+        return Sample(self.tick, self.t, float(self.state[K.XR]), float(self.state[K.YR]),
+                      (omega * self.t) % (2 * math.pi), float(omega))
+
+    def step(self, v_cx: float, v_cy: float) -> None:
+        """Hold control voltages v_cx, v_cy [V] (clamped to +-V_0) over one tick and advance."""
+        v0 = self.p[K.V_0]
+        vx = min(max(float(v_cx), -v0), v0)
+        vy = min(max(float(v_cy), -v0), v0)
+        self.applied = (vx, vy)
+        self.last_peak, self.last_contact_share = K.advance(self.t, self.state, vx, vy, self.p, self.monitor, self.episodes)
+        self.tick += 1
+
+    def kick(self, speed: float, beta_deg: float) -> None:
+        """Velocity shock: add ``speed`` [m/s] at ``beta_deg`` from the x axis to the rotor velocity, now."""
+        b = math.radians(beta_deg)
+        self.state[K.VXR] += speed * math.cos(b)
+        self.state[K.VYR] += speed * math.sin(b)
+
+    def pulse(self, peak_g: float, duration: float, direction_deg: float, start: float | None = None) -> None:
+        """Base half-sine acceleration of ``peak_g`` g over ``duration`` s along ``direction_deg``, from
+        ``start`` [s] (default now). The housing accelerates; rotor and bearing feel the inertial force."""
+        d = math.radians(direction_deg)
+        a = peak_g * G0
+        self.p[K.PULSE_T0] = self.t if start is None else start
+        self.p[K.PULSE_T] = duration
+        self.p[K.PULSE_AX] = a * math.cos(d)
+        self.p[K.PULSE_AY] = a * math.sin(d)
+
+    def apply_shock(self, cfg: Config | None = None) -> str:
+        """Apply the shock.* parameters of ``cfg`` (default the plant's) now; returns what was applied."""
+        c = cfg or self.cfg
+        kind = c["shock.kind"]
+        if kind == "velocity":
+            self.kick(c["shock.speed"], c["shock.beta_deg"])
+            return f"velocity step {c['shock.speed']:g} m/s at {c['shock.beta_deg']:g} deg"
+        if kind == "pulse":
+            self.pulse(c["shock.peak_g"], c["shock.duration"], c["shock.direction_deg"])
+            return f"half-sine {c['shock.peak_g']:g} g for {c['shock.duration']:g} s at {c['shock.direction_deg']:g} deg"
+        return "no shock (shock.kind = none)"
+
+    # contact state, as the contact service reports it
+    @property
+    def in_contact(self) -> bool:
+        return bool(self.monitor[K.MON_IN])
+
+    @property
+    def contact_force(self) -> float:
+        """Normal contact force now [N]."""
+        return float(K.state_force(self.state, self.p))
+
+    @property
+    def episode_count(self) -> int:
+        return int(self.monitor[K.MON_COUNT])
+
+    @property
+    def peak_force(self) -> float:
+        """Largest normal force since reset [N]."""
+        return float(self.monitor[K.MON_MAX])
+
+    def episode_table(self) -> np.ndarray:
+        """Rows (start [s], end [s] or nan if ongoing, peak force [N]) of every stored contact episode."""
+        return self.episodes[: min(self.episode_count, len(self.episodes))].copy()
