@@ -5,9 +5,10 @@ the half-length a depends on f_c (1). Writing y = f_c / B with B = pi E* l_b R_r
 
     y (2/3 - ln y) = d,     d = pi E* l_b (dr - c_r) / B,
 
-monotone increasing for y < exp(-1/3). It is solved by Newton's method on t = ln y, where it reads
+monotone increasing for y < exp(-1/3). It is solved for t = ln y, where it reads
 F(t) = t + ln(2/3 - t) - ln d = 0 with F increasing and concave, so every Newton iterate after the first
-lies below the root and the sequence rises monotonically to it (no safeguard needed). Beyond
+lies below the root and the sequence rises monotonically to it (no safeguard needed). A cubic Hermite
+table of the root against ln d gives the start, and one Newton step polishes it to round-off. Beyond
 y = Y_CAP (f_c = 0.1 B, 181 kN for the case study, four times the paper's largest peak) the law
 is continued along its tangent, so that a wild state cannot reach the non-monotone branch.
 """
@@ -55,6 +56,23 @@ def penetration(f_c: float, a_coef: float, b_coef: float) -> float:
     return f_c / a_coef * (2.0 / 3.0 - math.log(y))
 
 
+def _root_table(l_lo: float, l_hi: float, n: int) -> np.ndarray:
+    """g(L) = t - L and dg/dL = 1/(s - 1), s = 2/3 - t, at n points of L = ln d, solved to round-off."""
+    ln_d = np.linspace(l_lo, l_hi, n)
+    t = ln_d - np.log(2.0 / 3.0 - ln_d)
+    for _ in range(8):
+        s = 2.0 / 3.0 - t
+        t = t - (t + np.log(s) - ln_d) / (1.0 - 1.0 / s)
+    return np.stack([t - ln_d, 1.0 / (2.0 / 3.0 - t - 1.0)], axis=1)
+
+
+# Cubic Hermite table of the root over the working range; one Newton step after it leaves an error of
+# about 0.01 x (1e-10)^2, far below round-off. Outside the table two fixed-point steps start Newton.
+_L_LO, _L_HI, _L_N = -60.0, math.log(_D_CAP), 2049
+_L_STEP = (_L_HI - _L_LO) / (_L_N - 1)
+_TABLE = _root_table(_L_LO, _L_HI, _L_N)
+
+
 @njit(cache=True)
 def contact_force(pen: float, a_coef: float, b_coef: float) -> float:
     """Eq 3 inverted: normal force f_c [N] for a penetration pen = dr - c_r [m]; 0 when pen <= 0."""
@@ -64,13 +82,22 @@ def contact_force(pen: float, a_coef: float, b_coef: float) -> float:
     if d >= _D_CAP:
         return b_coef * (Y_CAP + (d - _D_CAP) / (-_T_CAP - 1.0 / 3.0))
     ln_d = math.log(d)
-    t = ln_d - math.log(2.0 / 3.0 - ln_d)
-    for _ in range(30):
+    x = (ln_d - _L_LO) / _L_STEP
+    if x >= 0.0:
+        i = min(int(x), _L_N - 2)
+        u = x - i
+        g0, d0, g1, d1 = _TABLE[i, 0], _TABLE[i, 1] * _L_STEP, _TABLE[i + 1, 0], _TABLE[i + 1, 1] * _L_STEP
+        u2 = u * u
+        u3 = u2 * u
+        t = ln_d + ((2 * u3 - 3 * u2 + 1) * g0 + (u3 - 2 * u2 + u) * d0 + (3 * u2 - 2 * u3) * g1 + (u3 - u2) * d1)
+        n_newton = 1
+    else:
+        t = ln_d - math.log(2.0 / 3.0 - ln_d)
+        t = ln_d - math.log(2.0 / 3.0 - t)
+        n_newton = 3
+    for _ in range(n_newton):
         s = 2.0 / 3.0 - t
-        step = (t + math.log(s) - ln_d) / (1.0 - 1.0 / s)
-        t -= step
-        if abs(step) < 1e-14:
-            break
+        t -= (t + math.log(s) - ln_d) / (1.0 - 1.0 / s)
     return b_coef * math.exp(t)
 
 

@@ -57,9 +57,12 @@ def new_monitor() -> np.ndarray:
     return mon
 
 
-@njit(cache=True)
-def derivs(t, xr, yr, vxr, vyr, xb, yb, vxb, vyb, vcx, vcy, p):
-    """Time derivatives of the state (eq 7) plus the normal force f_c [N] and the penetration [m]."""
+@njit(cache=True, inline="always")
+def derivs(t, xr, yr, vxr, vyr, xb, yb, vxb, vyb, vcx, vcy, cu, su, p):
+    """Time derivatives of the state (eq 7) plus the normal force f_c [N] and the penetration [m].
+
+    cu, su: cos and sin of the unbalance angle Omega t + phi at time t (the caller rotates them).
+    """
     dx = xr - xb
     dy = yr - yb
     dr = math.sqrt(dx * dx + dy * dy)
@@ -75,7 +78,6 @@ def derivs(t, xr, yr, vxr, vyr, xb, yb, vxb, vyb, vcx, vcy, p):
         ff = p[MU] * fc * slip / math.sqrt(slip * slip + p[V_EPS] * p[V_EPS])
         fx = -fc * nx + ff * ny
         fy = -fc * ny - ff * nx
-    ang = p[OMEGA] * t + p[PHI]
     unb = p[M_R] * p[ECC] * p[OMEGA] * p[OMEGA]
     bx = 0.0
     by = 0.0
@@ -85,8 +87,8 @@ def derivs(t, xr, yr, vxr, vyr, xb, yb, vxb, vyb, vcx, vcy, p):
         by = p[PULSE_AY] * w
     fmx = amb_force(xr, vcx, p[C_M], p[K_M], p[K_F], p[V_0])
     fmy = amb_force(yr, vcy, p[C_M], p[K_M], p[K_F], p[V_0])
-    axr = (fmx + fx + unb * math.cos(ang)) / p[M_R] - bx
-    ayr = (fmy + fy + unb * math.sin(ang)) / p[M_R] - by
+    axr = (fmx + fx + unb * cu) / p[M_R] - bx
+    ayr = (fmy + fy + unb * su) / p[M_R] - by
     axb = (-fx - p[C_B] * vxb - p[K_B] * xb) / p[M_B] - bx
     ayb = (-fy - p[C_B] * vyb - p[K_B] * yb) / p[M_B] - by
     return vxr, vyr, axr, ayr, vxb, vyb, axb, ayb, fc, pen
@@ -100,40 +102,28 @@ def state_force(s, p):
 
 
 @njit(cache=True)
-def _watch(t, fc, pen, mon, episodes):
-    """Update the contact monitor and episode table with the sample (t, f_c, penetration)."""
-    inside = pen > 0.0
-    if inside and mon[MON_IN] == 0.0:
-        t_on = t
-        if mon[MON_PEN] < 0.0:
-            t_on = mon[MON_T] + (t - mon[MON_T]) * mon[MON_PEN] / (mon[MON_PEN] - pen)
-        mon[MON_IN] = 1.0
-        mon[MON_START] = t_on
-        mon[MON_PEAK] = fc
-        k = int(mon[MON_COUNT])
-        if k < episodes.shape[0]:
-            episodes[k, 0] = t_on
-            episodes[k, 1] = np.nan
-            episodes[k, 2] = fc
-        mon[MON_COUNT] += 1.0
-    elif inside:
-        if fc > mon[MON_PEAK]:
-            mon[MON_PEAK] = fc
-            k = int(mon[MON_COUNT]) - 1
-            if k < episodes.shape[0]:
-                episodes[k, 2] = fc
-    elif mon[MON_IN] == 1.0:
-        t_off = mon[MON_T] + (t - mon[MON_T]) * mon[MON_PEN] / (mon[MON_PEN] - pen)
-        mon[MON_IN] = 0.0
-        mon[MON_LAST_END] = t_off
-        k = int(mon[MON_COUNT]) - 1
-        if k < episodes.shape[0]:
-            episodes[k, 1] = t_off
-    if fc > mon[MON_MAX]:
-        mon[MON_MAX] = fc
-    mon[MON_PEN] = pen
-    mon[MON_T] = t
-    mon[MON_FORCE] = fc
+def _onset(t_on, fc, mon, episodes):
+    """A contact episode starts at t_on [s] with force f_c [N]."""
+    mon[MON_IN] = 1.0
+    mon[MON_START] = t_on
+    mon[MON_PEAK] = fc
+    k = int(mon[MON_COUNT])
+    if k < episodes.shape[0]:
+        episodes[k, 0] = t_on
+        episodes[k, 1] = np.nan
+        episodes[k, 2] = fc
+    mon[MON_COUNT] += 1.0
+
+
+@njit(cache=True)
+def _close(t_off, peak, mon, episodes):
+    """The current episode (peak force ``peak``) ends at t_off [s]."""
+    mon[MON_IN] = 0.0
+    mon[MON_LAST_END] = t_off
+    k = int(mon[MON_COUNT]) - 1
+    if k < episodes.shape[0]:
+        episodes[k, 1] = t_off
+        episodes[k, 2] = peak
 
 
 @njit(cache=True)
@@ -143,22 +133,47 @@ def advance(t, s, vcx, vcy, p, mon, episodes):
     h = p[DT] / n
     peak = 0.0
     inside = 0
+    touching = mon[MON_IN] == 1.0
+    ep_peak = mon[MON_PEAK]
+    pen_prev = mon[MON_PEN]
+    t_prev = mon[MON_T]
     xr, yr, vxr, vyr, xb, yb, vxb, vyb = s[0], s[1], s[2], s[3], s[4], s[5], s[6], s[7]
+    # unbalance direction at the substep start, middle and end, by exact rotation of the tick start's
+    ang = p[OMEGA] * t + p[PHI]
+    c0, s0 = math.cos(ang), math.sin(ang)
+    ch, sh = math.cos(0.5 * p[OMEGA] * h), math.sin(0.5 * p[OMEGA] * h)
     for i in range(n):
         ti = t + i * h
-        a1 = derivs(ti, xr, yr, vxr, vyr, xb, yb, vxb, vyb, vcx, vcy, p)
-        _watch(ti, a1[8], a1[9], mon, episodes)
-        if a1[8] > peak:
-            peak = a1[8]
-        if a1[9] > 0.0:
+        cm, sm = c0 * ch - s0 * sh, s0 * ch + c0 * sh
+        c1, s1 = cm * ch - sm * sh, sm * ch + cm * sh
+        a1 = derivs(ti, xr, yr, vxr, vyr, xb, yb, vxb, vyb, vcx, vcy, c0, s0, p)
+        fc, pen = a1[8], a1[9]
+        if pen > 0.0:
             inside += 1
+            if not touching:
+                t_on = ti
+                if pen_prev < 0.0:
+                    t_on = t_prev + (ti - t_prev) * pen_prev / (pen_prev - pen)
+                _onset(t_on, fc, mon, episodes)
+                touching = True
+                ep_peak = fc
+            elif fc > ep_peak:
+                ep_peak = fc
+        elif touching:
+            _close(t_prev + (ti - t_prev) * pen_prev / (pen_prev - pen), ep_peak, mon, episodes)
+            touching = False
+        if fc > peak:
+            peak = fc
+        pen_prev = pen
+        t_prev = ti
         q = 0.5 * h
         a2 = derivs(ti + q, xr + q * a1[0], yr + q * a1[1], vxr + q * a1[2], vyr + q * a1[3],
-                    xb + q * a1[4], yb + q * a1[5], vxb + q * a1[6], vyb + q * a1[7], vcx, vcy, p)
+                    xb + q * a1[4], yb + q * a1[5], vxb + q * a1[6], vyb + q * a1[7], vcx, vcy, cm, sm, p)
         a3 = derivs(ti + q, xr + q * a2[0], yr + q * a2[1], vxr + q * a2[2], vyr + q * a2[3],
-                    xb + q * a2[4], yb + q * a2[5], vxb + q * a2[6], vyb + q * a2[7], vcx, vcy, p)
+                    xb + q * a2[4], yb + q * a2[5], vxb + q * a2[6], vyb + q * a2[7], vcx, vcy, cm, sm, p)
         a4 = derivs(ti + h, xr + h * a3[0], yr + h * a3[1], vxr + h * a3[2], vyr + h * a3[3],
-                    xb + h * a3[4], yb + h * a3[5], vxb + h * a3[6], vyb + h * a3[7], vcx, vcy, p)
+                    xb + h * a3[4], yb + h * a3[5], vxb + h * a3[6], vyb + h * a3[7], vcx, vcy, c1, s1, p)
+        c0, s0 = c1, s1
         w = h / 6.0
         xr += w * (a1[0] + 2.0 * a2[0] + 2.0 * a3[0] + a4[0])
         yr += w * (a1[1] + 2.0 * a2[1] + 2.0 * a3[1] + a4[1])
@@ -169,6 +184,16 @@ def advance(t, s, vcx, vcy, p, mon, episodes):
         vxb += w * (a1[6] + 2.0 * a2[6] + 2.0 * a3[6] + a4[6])
         vyb += w * (a1[7] + 2.0 * a2[7] + 2.0 * a3[7] + a4[7])
     s[0], s[1], s[2], s[3], s[4], s[5], s[6], s[7] = xr, yr, vxr, vyr, xb, yb, vxb, vyb
+    if touching:
+        mon[MON_PEAK] = ep_peak
+        k = int(mon[MON_COUNT]) - 1
+        if k < episodes.shape[0]:
+            episodes[k, 2] = ep_peak
+    mon[MON_PEN] = pen_prev
+    mon[MON_T] = t_prev
+    mon[MON_FORCE] = fc
+    if peak > mon[MON_MAX]:
+        mon[MON_MAX] = peak
     return peak, inside / n
 
 

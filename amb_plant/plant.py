@@ -28,8 +28,27 @@ def pack(cfg: Config) -> np.ndarray:
     p[K.M_B], p[K.C_B], p[K.K_B], p[K.C_R], p[K.MU] = cfg["m_b"], cfg["c_b"], cfg["k_b"], cfg["c_r"], cfg["mu"]
     p[K.V_EPS], p[K.A_H], p[K.B_H] = cfg["bearing.slip_smoothing"], h.a_coef, h.b_coef
     p[K.C_M], p[K.K_M], p[K.K_F], p[K.V_0] = cfg["c_m"], cfg["amb.k_m"], cfg["amb.k_f"], cfg["amb.bias_voltage"]
-    p[K.DT], p[K.N_SUB] = 1.0 / cfg["sim.rate_hz"], cfg["sim.substeps"]
+    p[K.DT] = 1.0 / cfg["sim.rate_hz"]
+    p[K.N_SUB] = cfg["sim.substeps"] or auto_substeps(cfg)
     return p
+
+
+F_DESIGN = 1.0e5  # contact force [N] whose tangent stiffness sizes the automatic substep (2x the paper's peaks)
+H_LAMBDA = 1.6    # |h lambda| allowed for RK4 (its stability bound is 2.8 on both axes)
+
+
+def auto_substeps(cfg: Config) -> int:
+    """Substeps per tick so that h |lambda| <= H_LAMBDA for the stiffest mode, the bearing mass on its
+    mount alone or in series with the contact's tangent stiffness at F_DESIGN (8 for the case study)."""
+    h = hertz_constants(cfg["R_r"], cfg["R_b"], cfg["l_b"], cfg["c_r"], cfg["E_r"], cfg["E_b"], cfg["nu_r"], cfg["nu_b"])
+    y = min(F_DESIGN / h.b_coef, 0.1)
+    k_contact = h.a_coef / (-math.log(y) - 1.0 / 3.0)
+    m, c = cfg["m_b"], cfg["c_b"]
+    lam = 0.0
+    for k in (cfg["k_b"], cfg["k_b"] + k_contact):
+        disc = c * c - 4.0 * m * k
+        lam = max(lam, (c + math.sqrt(disc)) / (2.0 * m) if disc > 0 else math.sqrt(k / m))
+    return max(1, math.ceil(lam / (cfg["sim.rate_hz"] * H_LAMBDA)))
 
 
 class Sample(NamedTuple):
