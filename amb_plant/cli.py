@@ -1,0 +1,137 @@
+"""The ``amb`` command: headless simulation, flash temperature and the touchdown outcome map."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from .params import SCHEMA, Config, ParameterError
+
+DEFAULT_CONFIG = Path(__file__).resolve().parent.parent / "config" / "case_study.yaml"
+
+
+def _config(args) -> Config:
+    overrides = list(args.set or [])
+    if getattr(args, "duration", None) is not None:
+        overrides.append(f"sim.duration={args.duration}")
+    path = args.config if args.config else (DEFAULT_CONFIG if DEFAULT_CONFIG.is_file() else None)
+    return Config.load(path, overrides)
+
+
+def _common(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--config", type=Path, help="YAML configuration (default: config/case_study.yaml)")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="override a parameter; paper symbols (m_r, c_r, beta, ...) accepted; repeatable")
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
+
+
+def _print_table(d: dict) -> None:
+    width = max(map(len, d))
+    for k, v in d.items():
+        print(f"{k:<{width}}  {v:.6g}" if isinstance(v, float) else f"{k:<{width}}  {v}")
+
+
+def cmd_sim(args) -> int:
+    from .simulator import simulate
+
+    cfg = _config(args)
+    result = simulate(cfg, progress=sys.stderr.isatty())
+    summary = result.summary()
+    if args.plot:
+        result.plot(args.plot, title=f"beta = {cfg['beta']:g} deg, V = {cfg['V']:g} m/s")
+    if args.out:
+        result.save(args.out)
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        _print_table(summary)
+    return 0
+
+
+def cmd_flash(args) -> int:
+    from .thermal import flash_temperature
+
+    cfg = _config(args)
+    res = flash_temperature(cfg)
+    if args.plot:
+        from .plots import flash_figure, save
+
+        save(flash_figure([(res.f_c, res.s_over_a, res.temperature_rise_K)]), args.plot)
+    if args.json:
+        print(json.dumps(res.as_dict()))
+    else:
+        _print_table({k: v for k, v in res.as_dict().items() if not isinstance(v, list)})
+    return 0
+
+
+def cmd_sweep(args) -> int:
+    from .sweep import parse_grid, sweep
+
+    cfg = _config(args)
+    betas = parse_grid(args.beta, "beta")
+    speeds = parse_grid(args.V, "V") if args.V else [cfg["V"]]
+    if args.jobs is not None and args.jobs < 1:
+        raise ParameterError(f"--jobs {args.jobs}: allowed an integer >= 1")
+    result = sweep(cfg, betas, speeds, jobs=args.jobs, progress=not args.json)
+    js, png = result.save(args.out)
+    counts = {o: sum(p["outcome"] == o for p in result.points) for o in ("free", "forward rub", "backward whirl", "bouncing")}
+    if args.json:
+        print(json.dumps({"complete": result.complete, "points": len(result.points), "outcomes": counts,
+                          "json": str(js), "figure": str(png)}))
+    else:
+        print(f"{len(result.points)} runs{'' if result.complete else ' (interrupted)'}: "
+              + ", ".join(f"{k} {v}" for k, v in counts.items()) + f"\nwrote {js} and {png}")
+    return 0 if result.complete else 130
+
+
+def cmd_params(args) -> int:
+    """List every parameter with its unit, range and default (markdown table)."""
+    print("| key | symbol | default | unit | allowed | meaning |\n|---|---|---|---|---|---|")
+    for p in SCHEMA:
+        print(f"| `{p.key}` | {p.symbol or ''} | {p.default} | {p.unit} | {p.range_text()} | {p.doc} |")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="amb", description=__doc__)
+    sub = ap.add_subparsers(dest="command", required=True)
+    p = sub.add_parser("sim", help="run the touchdown case headless and summarise it")
+    _common(p)
+    p.add_argument("--duration", type=float, help="simulated time [s] (sets sim.duration)")
+    p.add_argument("--plot", type=Path, metavar="PNG", help="write the figure 2/3 panels")
+    p.add_argument("--out", type=Path, metavar="FILE", help="write the time series (.npz or .csv)")
+    p.set_defaults(func=cmd_sim)
+    p = sub.add_parser("flash", help="flash temperature rise over the contact zone (eqs 10-11)")
+    _common(p)
+    p.add_argument("--plot", type=Path, metavar="PNG", help="write the figure 5 style profile")
+    p.set_defaults(func=cmd_flash)
+    p = sub.add_parser("sweep", help="outcome map over beta (and V), in parallel")
+    _common(p)
+    p.add_argument("--beta", default="-180:165:15", help="angles [deg]: start:stop:step or a list (default -180:165:15)")
+    p.add_argument("--V", help="speeds [m/s]: start:stop:step or a list (default: initial.speed)")
+    p.add_argument("--duration", type=float, help="simulated time per run [s]")
+    p.add_argument("--jobs", type=int, help="worker processes (default: all cores)")
+    p.add_argument("--out", type=Path, default=Path("out"), help="directory for sweep.json and sweep.png")
+    p.set_defaults(func=cmd_sweep)
+    p = sub.add_parser("params", help="list every parameter, unit and allowed range")
+    p.set_defaults(func=cmd_params)
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except ParameterError as exc:
+        print(f"amb: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("amb: interrupted", file=sys.stderr)
+        return 130
+
+
+
+if __name__ == "__main__":
+    sys.exit(main())

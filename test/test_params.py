@@ -1,0 +1,50 @@
+"""Parameters: the paper's data in config/case_study.yaml, aliases, and one-line errors."""
+
+from pathlib import Path
+
+import pytest
+
+from amb_plant import Config, ParameterError
+
+CASE = Path(__file__).resolve().parent.parent / "config" / "case_study.yaml"
+
+# the case study as printed in the paper (section "A case study"), in SI units
+PAPER = {"m_r": 20, "R_r": 44.5e-3, "e": 0.2e-3, "phi": 0, "m_b": 0.1, "R_b": 45.0e-3, "l_b": 10.0e-3,
+         "c_b": 1e4, "k_b": 2e8, "E_r": 2.1e11, "E_b": 2.1e11, "nu_r": 0.3, "nu_b": 0.3, "K_r": 35, "K_b": 35,
+         "kappa_r": 8.9e-6, "kappa_b": 8.9e-6, "c_r": 0.5e-3, "c_m": 0.8e-3, "mu": 0.1, "Omega": 1000,
+         "x_r0": -0.5e-3, "y_r0": 0.0, "V": 0.2}
+
+
+def test_case_study_file_holds_the_paper_data():
+    cfg = Config.load(CASE)
+    for symbol, value in PAPER.items():
+        assert cfg[symbol] == pytest.approx(value, rel=1e-12), symbol
+
+
+def test_overrides_accept_paper_symbols_and_keys():
+    cfg = Config.load(CASE, ["beta=-135", "bearing.stiffness=3e8", "mu=0.3"])
+    assert (cfg["initial.beta_deg"], cfg["k_b"], cfg["bearing.friction"]) == (-135.0, 3e8, 0.3)
+
+
+@pytest.mark.parametrize("item, words", [
+    ("m_r=-1", ["rotor.mass", "m_r", "-1", "(0, 100000] kg"]),
+    ("mu=nan", ["bearing.friction", "nan"]),
+    ("controller.delay_samples=2", ["controller.delay_samples", "2", "[0, 1]"]),
+    ("shock.kind=hammer", ["shock.kind", "hammer", "none, velocity, pulse"]),
+    ("c_r=0.9e-3", ["c_r", "0.0009", "c_m"]),
+    ("x_r0=0.9e-3", ["x_r0", "0.0009", "c_m"]),
+    ("nonsense=1", ["nonsense"]),
+    ("m_r", ["key=value"]),
+])
+def test_bad_values_name_the_key_value_and_range(item, words):
+    with pytest.raises(ParameterError) as err:
+        Config.load(CASE, [item])
+    text = str(err.value)
+    assert "\n" not in text
+    for w in words:
+        assert w in text
+
+
+def test_missing_config_file_is_a_clear_error(tmp_path):
+    with pytest.raises(ParameterError, match="does not exist"):
+        Config.load(tmp_path / "nope.yaml")
