@@ -19,6 +19,7 @@ demo: setup
 	$(BIN)/amb sim --config config/case_study.yaml --plot out/case_study.png --out out/case_study.npz
 	$(BIN)/amb sim --config config/case_study.yaml --set beta=-135 --plot out/case_study_beta-135.png
 	$(BIN)/amb flash --config config/case_study.yaml --set f_c=15000 --plot out/flash_15kN.png
+	$(BIN)/amb sweep --config config/case_study.yaml --out out/sweep
 
 test: setup
 	$(BIN)/python -m pytest -q test

@@ -88,7 +88,7 @@ class SweepResult:
 
 
 def _extent(values: list[float]) -> tuple[float, float]:
-    step = (values[-1] - values[0]) / (len(values) - 1) if len(values) > 1 else 1.0
+    step = (values[-1] - values[0]) / (len(values) - 1) if len(values) > 1 else (0.2 * abs(values[0]) or 1.0)
     return values[0] - step / 2, values[-1] + step / 2
 
 
