@@ -44,7 +44,7 @@ def cmd_sim(args) -> int:
     if args.out:
         result.save(args.out)
     if args.json:
-        print(json.dumps(summary))
+        print(json.dumps({**summary, "episodes": result.episode_list()}))
     else:
         _print_table(summary)
     return 0

@@ -41,9 +41,9 @@ N_PARAMS = 23
 XR, YR, VXR, VYR, XB, YB, VXB, VYB = range(8)
 
 # contact monitor layout: in contact now, last penetration and its time, episode count, current episode's
-# start and peak, end time of the last finished episode, largest force so far, current force
-MON_IN, MON_PEN, MON_T, MON_COUNT, MON_START, MON_PEAK, MON_LAST_END, MON_MAX, MON_FORCE = range(9)
-MON_SIZE = 9
+# peak, end time of the last finished episode, largest force so far
+MON_IN, MON_PEN, MON_T, MON_COUNT, MON_PEAK, MON_LAST_END, MON_MAX = range(7)
+MON_SIZE = 7
 
 # record columns (one row per tick, sampled at the tick's start unless noted)
 (R_T, R_XR, R_YR, R_VXR, R_VYR, R_XB, R_YB, R_FC, R_FPEAK, R_VCX, R_VCY, R_CONTACT) = range(12)
@@ -105,7 +105,6 @@ def state_force(s, p):
 def _onset(t_on, fc, mon, episodes):
     """A contact episode starts at t_on [s] with force f_c [N]."""
     mon[MON_IN] = 1.0
-    mon[MON_START] = t_on
     mon[MON_PEAK] = fc
     k = int(mon[MON_COUNT])
     if k < episodes.shape[0]:
@@ -191,7 +190,6 @@ def advance(t, s, vcx, vcy, p, mon, episodes):
             episodes[k, 2] = ep_peak
     mon[MON_PEN] = pen_prev
     mon[MON_T] = t_prev
-    mon[MON_FORCE] = fc
     if peak > mon[MON_MAX]:
         mon[MON_MAX] = peak
     return peak, inside / n

@@ -144,6 +144,11 @@ class Plant:
         return float(K.state_force(self.state, self.p))
 
     @property
+    def last_contact_end(self) -> float:
+        """End time [s] of the last finished contact episode (nan if none has ended)."""
+        return float(self.monitor[K.MON_LAST_END])
+
+    @property
     def episode_count(self) -> int:
         return int(self.monitor[K.MON_COUNT])
 

@@ -63,8 +63,8 @@ def simulate(cfg: Config, controller: Controller | None = None, *, progress: boo
                 row[K.R_FPEAK], row[K.R_CONTACT] = plant.last_peak, plant.last_contact_share
                 row[K.R_VCX], row[K.R_VCY] = plant.applied
                 done = k + 1
-                if k % CHUNK == 0:
-                    bar.update(CHUNK if k else 1)
+                if done % CHUNK == 0 or done == n:
+                    bar.update(done - bar.n)
     except KeyboardInterrupt:
         pass
     finally:

@@ -24,7 +24,8 @@ def amb(*args, check=True):
 def test_sim_json_plot_and_out(tmp_path):
     png, npz, csv = tmp_path / "f.png", tmp_path / "s.npz", tmp_path / "s.csv"
     out = json.loads(amb("sim", "--json", "--duration", "0.2", "--plot", str(png), "--out", str(npz)).stdout)
-    assert SIM_KEYS <= out.keys()
+    assert SIM_KEYS | {"episodes"} <= out.keys()
+    assert len(out["episodes"]) == out["contact_episodes"]
     assert out["ticks"] == 2000 and out["sim_time_s"] == pytest.approx(0.2)
     assert 0 <= out["phase_lag_deg"] < 360
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -100,3 +100,19 @@ def test_episodes_are_ordered_and_carry_the_peak():
     assert np.all(np.diff(starts) > 0) and np.all(ends > starts[:-1]) and np.all(ends < starts[1:])
     assert np.nanmax(ep[:, 2]) == pytest.approx(r.summary()["peak_contact_force_N"], rel=1e-12)
     assert math.isnan(ep[-1, 1]) == r.in_contact_at_end
+
+
+def test_plant_reports_contact_state_and_applies_configured_shocks():
+    plant = Plant(Config({"x_r0": 0.0, "V": 0.0, "e": 0.0, "shock.kind": "pulse", "shock.peak_g": 50.0,
+                          "shock.duration": 0.005}))
+    pid = PID(PIDGains.from_config(plant.cfg))
+    assert "half-sine 50 g" in plant.apply_shock()
+    for _ in range(300):
+        s = plant.sample()
+        plant.step(*pid.step(s.x, s.y))
+    table = plant.episode_table()
+    finished = table[~np.isnan(table[:, 1])]
+    assert plant.last_contact_end == finished[-1, 1]
+    assert plant.in_contact == (plant.contact_force > 0.0)
+    assert plant.peak_force == pytest.approx(np.max(table[:, 2]), rel=1e-12)
+    assert "no shock" in Plant(Config()).apply_shock()
