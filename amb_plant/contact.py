@@ -44,6 +44,11 @@ def hertz_constants(R_r: float, R_b: float, l_b: float, c_r: float,
     return Hertz(r_star, e_star, a_coef, R_r * R_b * a_coef / r_star)
 
 
+def hertz_of(cfg) -> Hertz:
+    """hertz_constants for the rotor and bearing data of an amb_plant Config."""
+    return hertz_constants(cfg["R_r"], cfg["R_b"], cfg["l_b"], cfg["c_r"], cfg["E_r"], cfg["E_b"], cfg["nu_r"], cfg["nu_b"])
+
+
 @njit(cache=True)
 def penetration(f_c: float, a_coef: float, b_coef: float) -> float:
     """Eq 3 forwards: dr - c_r [m] for a normal force f_c [N] (tangent continuation beyond the cap)."""

@@ -13,7 +13,7 @@ from typing import NamedTuple
 import numpy as np
 
 from . import kernel as K
-from .contact import hertz_constants
+from .contact import hertz_of
 from .params import Config
 
 G0 = 9.80665  # standard gravity [m/s^2]
@@ -22,7 +22,7 @@ EPISODE_CAPACITY = 100_000
 
 def pack(cfg: Config) -> np.ndarray:
     """The kernel's parameter vector for a Config (layout in amb_plant.kernel)."""
-    h = hertz_constants(cfg["R_r"], cfg["R_b"], cfg["l_b"], cfg["c_r"], cfg["E_r"], cfg["E_b"], cfg["nu_r"], cfg["nu_b"])
+    h = hertz_of(cfg)
     p = np.zeros(K.N_PARAMS)
     p[K.M_R], p[K.R_R], p[K.ECC], p[K.PHI], p[K.OMEGA] = cfg["m_r"], cfg["R_r"], cfg["e"], cfg["phi"], cfg["Omega"]
     p[K.M_B], p[K.C_B], p[K.K_B], p[K.C_R], p[K.MU] = cfg["m_b"], cfg["c_b"], cfg["k_b"], cfg["c_r"], cfg["mu"]
@@ -40,7 +40,7 @@ H_LAMBDA = 1.6    # |h lambda| allowed for RK4 (its stability bound is 2.8 on bo
 def auto_substeps(cfg: Config) -> int:
     """Substeps per tick so that h |lambda| <= H_LAMBDA for the stiffest mode, the bearing mass on its
     mount alone or in series with the contact's tangent stiffness at F_DESIGN (8 for the case study)."""
-    h = hertz_constants(cfg["R_r"], cfg["R_b"], cfg["l_b"], cfg["c_r"], cfg["E_r"], cfg["E_b"], cfg["nu_r"], cfg["nu_b"])
+    h = hertz_of(cfg)
     y = min(F_DESIGN / h.b_coef, 0.1)
     k_contact = h.a_coef / (-math.log(y) - 1.0 / 3.0)
     m, c = cfg["m_b"], cfg["c_b"]

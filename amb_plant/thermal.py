@@ -29,7 +29,7 @@ import numpy as np
 from scipy.integrate import quad
 from scipy.special import k0e
 
-from .contact import half_length, hertz_constants
+from .contact import half_length, hertz_of
 from .params import Config
 
 
@@ -113,7 +113,7 @@ def flash_temperature(cfg: Config, f_c: float | None = None, omega_c: float | No
         raise ValueError(f"f_c = {f_c!r} is out of range: allowed (0, inf) N")
     if not omega_c > 0:
         raise ValueError(f"omega_c = {omega_c!r} is out of range: allowed (0, inf) rad/s")
-    h = hertz_constants(cfg["R_r"], cfg["R_b"], cfg["l_b"], cfg["c_r"], cfg["E_r"], cfg["E_b"], cfg["nu_r"], cfg["nu_b"])
+    h = hertz_of(cfg)
     a = float(half_length(f_c, h, cfg["l_b"]))
     speed = cfg["R_r"] * omega_c
     pe_b = speed * a / (2.0 * cfg["kappa_b"])

@@ -9,7 +9,7 @@ from scipy.integrate import quad
 from scipy.special import k0
 
 from amb_plant import Config
-from amb_plant.contact import hertz_constants
+from amb_plant.contact import hertz_of
 from amb_plant.thermal import flash_temperature, partition
 
 CFG = Config()
@@ -21,7 +21,7 @@ def test_profile_equals_direct_superposition_of_moving_line_sources():
     speed where the kernel is smooth enough for plain quadrature."""
     omega_c = 0.5  # rad/s -> Pe ~ 10
     res = flash_temperature(CFG, f_c=15e3, omega_c=omega_c, points=9)
-    h = hertz_constants(CFG["R_r"], CFG["R_b"], CFG["l_b"], CFG["c_r"], CFG["E_r"], CFG["E_b"], CFG["nu_r"], CFG["nu_b"])
+    h = hertz_of(CFG)
     a, U, kap, K = res.half_length_m, CFG["R_r"] * omega_c, CFG["kappa_b"], CFG["K_b"]
 
     def q_b(sp):
