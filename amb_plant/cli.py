@@ -7,6 +7,7 @@ import json
 import sys
 from pathlib import Path
 
+from .events import OUTCOMES
 from .params import SCHEMA, Config, ParameterError
 
 DEFAULT_CONFIG = Path(__file__).resolve().parent.parent / "config" / "case_study.yaml"
@@ -76,7 +77,7 @@ def cmd_sweep(args) -> int:
         raise ParameterError(f"--jobs {args.jobs}: allowed an integer >= 1")
     result = sweep(cfg, betas, speeds, jobs=args.jobs, progress=not args.json)
     js, png = result.save(args.out)
-    counts = {o: sum(p["outcome"] == o for p in result.points) for o in ("free", "forward rub", "backward whirl", "bouncing")}
+    counts = {o: sum(p["outcome"] == o for p in result.points) for o in OUTCOMES}
     if args.json:
         print(json.dumps({"complete": result.complete, "points": len(result.points), "outcomes": counts,
                           "json": str(js), "figure": str(png)}))

@@ -115,14 +115,23 @@ def _onset(t_on, fc, mon, episodes):
 
 
 @njit(cache=True)
+def _store_peak(peak, mon, episodes):
+    """Record ``peak`` [N] as the current episode's largest force."""
+    mon[MON_PEAK] = peak
+    k = int(mon[MON_COUNT]) - 1
+    if k < episodes.shape[0]:
+        episodes[k, 2] = peak
+
+
+@njit(cache=True)
 def _close(t_off, peak, mon, episodes):
     """The current episode (peak force ``peak``) ends at t_off [s]."""
+    _store_peak(peak, mon, episodes)
     mon[MON_IN] = 0.0
     mon[MON_LAST_END] = t_off
     k = int(mon[MON_COUNT]) - 1
     if k < episodes.shape[0]:
         episodes[k, 1] = t_off
-        episodes[k, 2] = peak
 
 
 @njit(cache=True)
@@ -184,10 +193,7 @@ def advance(t, s, vcx, vcy, p, mon, episodes):
         vyb += w * (a1[7] + 2.0 * a2[7] + 2.0 * a3[7] + a4[7])
     s[0], s[1], s[2], s[3], s[4], s[5], s[6], s[7] = xr, yr, vxr, vyr, xb, yb, vxb, vyb
     if touching:
-        mon[MON_PEAK] = ep_peak
-        k = int(mon[MON_COUNT]) - 1
-        if k < episodes.shape[0]:
-            episodes[k, 2] = ep_peak
+        _store_peak(ep_peak, mon, episodes)
     mon[MON_PEN] = pen_prev
     mon[MON_T] = t_prev
     if peak > mon[MON_MAX]:

@@ -33,10 +33,11 @@ def simulate(cfg: Config, controller: Controller | None = None, *, progress: boo
     rec = np.full((n, len(K.REC_COLUMNS)), np.nan)
     kick_tick, kick = _schedule_shock(cfg, plant)
     delay = cfg["controller.delay_samples"]
-    gains = np.array(PIDGains.from_config(cfg).vector())
-    pid_x, pid_y = np.zeros(STATE_SIZE + 1), np.zeros(STATE_SIZE + 1)
-    # zero ticks: loads (or compiles) the kernel so that neither counts in the wall time
-    K.run_pid(plant.state, plant.p, gains, pid_x, pid_y, delay, 0, 0, -1, 0.0, 0.0, plant.monitor, plant.episodes, rec)
+    if controller is None:
+        gains = np.array(PIDGains.from_config(cfg).vector())
+        pid_x, pid_y = np.zeros(STATE_SIZE + 1), np.zeros(STATE_SIZE + 1)
+        # zero ticks: loads (or compiles) the kernel so that neither counts in the wall time
+        K.run_pid(plant.state, plant.p, gains, pid_x, pid_y, delay, 0, 0, -1, 0.0, 0.0, plant.monitor, plant.episodes, rec)
     bar = tqdm(total=n, unit="tick", disable=not progress, desc="sim", leave=False)
     start = time.perf_counter()
     done = 0

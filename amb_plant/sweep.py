@@ -98,12 +98,10 @@ def sweep(cfg: Config, betas: list[float], speeds: list[float], jobs: int | None
 
     Ctrl-C stops the sweep and returns the points finished so far (``complete`` False).
     """
-    for b in betas:
-        Config({**cfg, "initial.beta_deg": b})  # validate every grid value before starting work
-    for v in speeds:
-        Config({**cfg, "initial.speed": v})
-    result = SweepResult(list(betas), list(speeds))
     tasks = [{**cfg, "initial.beta_deg": b, "initial.speed": v} for v in speeds for b in betas]
+    for task in tasks:
+        Config(task)  # every grid point is validated before any work starts
+    result = SweepResult(list(betas), list(speeds))
     with ProcessPoolExecutor(max_workers=jobs or os.cpu_count()) as pool:
         futures = [pool.submit(_point, t) for t in tasks]
         try:
