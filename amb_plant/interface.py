@@ -1,0 +1,67 @@
+"""The plant's ROS interface, as names and layouts (no ROS import): shared by the nodes and the bag reader.
+
+Every message is stamped with logical time: sample k is at t_k = k / sim.rate_hz, stamp nanoseconds
+``stamp_ns(k, rate)``. Topic names are relative, so a namespace or remap moves them all.
+
+| topic              | type                          | fields (SI units)                                                    |
+|--------------------|-------------------------------|----------------------------------------------------------------------|
+| /clock             | rosgraph_msgs/Clock           | logical time of the current sample (best effort)                     |
+| amb/sensor         | sensor_msgs/JointState        | SENSOR_JOINTS; position [m, m, rad], velocity [nan, nan, rad/s]      |
+| amb/command        | geometry_msgs/Vector3Stamped  | vector.x, vector.y = V_cx, V_cy [V]; stamp = the sample it answers   |
+| amb/contact        | geometry_msgs/Vector3Stamped  | x = f_c [N] at t_k, y = peak f_c over tick k [N], z = share in contact |
+| amb/state          | sensor_msgs/JointState        | STATE_JOINTS; position [m], velocity [m/s]; true state at t_k        |
+| amb/flash_temperature | sensor_msgs/Temperature    | ambient + Blok flash rise (eqs 10-11) [deg C], while in contact      |
+| amb/synchronous    | geometry_msgs/Vector3Stamped  | controller: x, y = u_r, v_r (eq 9) [m], z = phase lag [deg]          |
+| amb/harmonic       | geometry_msgs/Vector3Stamped  | controller: x, y = harmonic voltage coefficient [V], z = 1 if on     |
+| amb/config         | std_msgs/String               | JSON object of the plant's parameters (params keys); transient local |
+| /diagnostics       | diagnostic_msgs/DiagnosticArray | plant and controller status, about 1 Hz wall time                  |
+
+amb/sensor, amb/command, amb/contact and amb/state are reliable, keep last 1000 (lockstep loses nothing).
+"""
+
+from __future__ import annotations
+
+CLOCK = "/clock"
+SENSOR = "amb/sensor"
+COMMAND = "amb/command"
+CONTACT = "amb/contact"
+STATE = "amb/state"
+FLASH = "amb/flash_temperature"
+SYNCHRONOUS = "amb/synchronous"
+HARMONIC = "amb/harmonic"
+CONFIG = "amb/config"
+DIAGNOSTICS = "/diagnostics"
+
+SENSOR_JOINTS = ("rotor_x", "rotor_y", "rotor_spin")
+STATE_JOINTS = ("rotor_x", "rotor_y", "bearing_x", "bearing_y")
+FRAME_ID = "amb_stator"
+
+# message types by topic, in the names rosbag2 and the rosbags typestore use
+TYPES = {
+    CLOCK: "rosgraph_msgs/msg/Clock",
+    SENSOR: "sensor_msgs/msg/JointState",
+    COMMAND: "geometry_msgs/msg/Vector3Stamped",
+    CONTACT: "geometry_msgs/msg/Vector3Stamped",
+    STATE: "sensor_msgs/msg/JointState",
+    FLASH: "sensor_msgs/msg/Temperature",
+    SYNCHRONOUS: "geometry_msgs/msg/Vector3Stamped",
+    HARMONIC: "geometry_msgs/msg/Vector3Stamped",
+    CONFIG: "std_msgs/msg/String",
+    DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray",
+}
+
+PLANT_NODE = "plant"
+CONTROLLER_NODE = "controller"
+# services, under the node's name (~/...)
+INJECT_SHOCK, CONTACT_STATE, RESET, PAUSE = "inject_shock", "contact_state", "reset", "pause"
+ENABLE_HARMONIC = "enable_harmonic"
+
+
+def stamp_ns(tick: int, rate_hz: float) -> int:
+    """Stamp [ns] of sample ``tick`` at ``rate_hz``."""
+    return round(tick * 1e9 / rate_hz)
+
+
+def tick_of(ns: int, rate_hz: float) -> int:
+    """The sample a stamp [ns] belongs to (inverse of stamp_ns)."""
+    return round(ns * rate_hz / 1e9)
