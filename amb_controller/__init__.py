@@ -1,5 +1,7 @@
 """Controllers for the amb_plant emulator: plain Python laws, usable in-process or from a ROS node."""
 
+from .harmonic import SynchronousCompensator
+from .law import AMBController
 from .pid import PID, PIDGains, pid_update
 
-__all__ = ["PID", "PIDGains", "pid_update"]
+__all__ = ["AMBController", "PID", "PIDGains", "SynchronousCompensator", "pid_update"]

@@ -54,3 +54,11 @@ def synchronous_response(mass: float, eccentricity: float, omega: float, phase: 
     """Linear steady unbalance response x + i y amplitude [m] of a rigid rotor on dynamic stiffness D:
     (D - m omega^2) X = m e omega^2 e^{i phase}."""
     return mass * eccentricity * omega**2 * cmath.exp(1j * phase) / (D - mass * omega**2)
+
+
+def open_loop_gain(gains: PIDGains, k_v: float, k_s: float, mass: float, omega: float, delay: int) -> complex:
+    """T [m/V]: synchronous response Z of a rigid rotor to a forward harmonic voltage u e^{i omega t} added
+    to the PID output (then delayed and held like it), without contact: (D - m omega^2) Z = -k_v H u,
+    so T = -k_v H / (D - m omega^2) with H = hold_and_delay."""
+    d = dynamic_stiffness(gains, k_v, k_s, omega, delay)
+    return -k_v * hold_and_delay(omega, gains.dt, delay) / (d - mass * omega**2)

@@ -40,6 +40,8 @@ class Param:
     def range_text(self) -> str:
         if self.choices:
             return "one of " + ", ".join(map(str, self.choices))
+        if self.kind is bool:
+            return "true or false"
         left = "(" if self.lo_open else "["
         right = ")" if self.hi_open else "]"
         return f"{left}{_fmt(self.lo)}, {_fmt(self.hi)}{right}" + (f" {self.unit}" if self.unit else "")
@@ -51,6 +53,10 @@ class Param:
             if value not in self.choices:
                 raise ParameterError(f"{name} = {value!r} is not allowed: {self.range_text()}")
             return value
+        if self.kind is bool:
+            if isinstance(value, bool) or value in (0, 1):
+                return bool(value)
+            raise ParameterError(f"{name} = {value!r} is not a bool: allowed true or false")
         try:
             if self.kind is int:
                 if isinstance(value, float) and not value.is_integer():
@@ -114,6 +120,11 @@ SCHEMA: tuple[Param, ...] = (
     P("controller.derivative_tau", 5.0e-5, "s", lo=0.0, hi=1.0, doc="derivative filter time constant"),
     P("controller.integral_limit", 5.0, "V", lo=0.0, hi=1e4, doc="bound on the integral term's output"),
     P("controller.delay_samples", 1, "samples", lo=0, hi=1, doc="command delay (1 = real digital controller)", kind=int),
+    # synchronous-harmonic compensation (amb_controller.harmonic), off unless switched on
+    P("controller.harmonic", False, "", doc="synchronous-harmonic compensation on", kind=bool),
+    P("controller.harmonic_gain", 0.5, "", hi=2.0, doc="adaptation gain alpha in u <- u - alpha T^-1 c", **_POS),
+    P("controller.harmonic_limit", 5.0, "V", lo=0.0, hi=1e4, doc="bound on the harmonic voltage amplitude |u|"),
+    P("controller.harmonic_period", 0, "samples", lo=0, hi=10**6, doc="samples per adaptation step (0 = one revolution)", kind=int),
     # initial conditions, eq 8
     P("initial.x_r", -5.0e-4, "m", lo=-0.1, hi=0.1, doc="initial rotor x displacement", symbol="x_r0"),
     P("initial.y_r", 0.0, "m", lo=-0.1, hi=0.1, doc="initial rotor y displacement", symbol="y_r0"),

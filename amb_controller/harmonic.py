@@ -1,0 +1,84 @@
+"""Synchronous-harmonic compensation: adaptive cancellation of the once-per-revolution displacement.
+
+With z = x + i y and the rotor angle theta, the synchronous vector of the orbit is the mean of
+z e^{-i theta} over a revolution (the rotating frame of eq 9). The compensator adds a forward-rotating
+voltage Re, Im of u e^{i theta} to the two PID outputs and, once per update period, adapts its complex
+coefficient u [V] with the open-loop gain T [m/V] of the synchronous vector to u,
+
+    u <- u - alpha T^{-1} c,        |u| <= limit,
+
+which is a Newton step on c = c_0 + T u scaled by alpha. T is the open-loop gain matrix, a real 2x2
+map from (Re u, Im u) to (Re c, Im c); for an isotropic bearing it has the form [[a, -b], [b, a]] and is
+given as the complex number a + i b. For the system without contact T comes from
+linear theory (amb_controller.design.open_loop_gain). The iteration contracts by |1 - alpha T_true / T|
+per step, so it works while the true gain's phase stays within 90 deg of T's; in contact the phase of
+the response changes by more than 90 deg (the paper's warning) and the same law drives harder contact.
+"""
+
+from __future__ import annotations
+
+import cmath
+import math
+
+
+class SynchronousCompensator:
+    """Adaptive harmonic voltage for one two-axis bearing.
+
+    gain: T [m/V] used for the update, a complex number or a 2x2 real matrix; alpha: adaptation gain; period: samples per update (one
+    revolution is best: the mean over it rejects everything but the synchronous component);
+    limit: bound on |u| [V]. ``enabled`` can be switched at any sample; when off, the demodulated
+    estimate keeps being updated but u is frozen and not applied.
+    """
+
+    def __init__(self, gain, alpha: float, period: int, limit: float, enabled: bool = False):
+        (a, b), (c, d) = _matrix(gain)
+        det = a * d - b * c
+        if not (math.isfinite(det) and det != 0.0):
+            raise ValueError(f"harmonic gain T = {gain!r} must be finite and invertible")
+        if period < 1:
+            raise ValueError(f"harmonic period = {period!r} is out of range: allowed >= 1 samples")
+        self.gain = ((a, b), (c, d))
+        self._inv = ((d / det, -b / det), (-c / det, a / det))
+        self.alpha, self.period, self.limit = float(alpha), int(period), float(limit)
+        self.enabled = enabled
+        self.reset()
+
+    def reset(self) -> None:
+        self.u = 0j                 # harmonic voltage coefficient [V]
+        self.estimate = 0j          # last synchronous vector c = u_r + i v_r [m]
+        self.updates = 0
+        self._acc = 0j
+        self._n = 0
+
+    def step(self, x: float, y: float, angle: float) -> tuple[float, float]:
+        """Take one sample (x, y [m] at rotor angle [rad]); return the voltages [V] to add to V_cx, V_cy."""
+        rot = cmath.exp(1j * angle)
+        self._acc += complex(x, y) / rot
+        self._n += 1
+        if self._n == self.period:
+            self.estimate = self._acc / self._n
+            self._acc, self._n = 0j, 0
+            self.updates += 1
+            if self.enabled:
+                (p, q), (r, s) = self._inv
+                e = self.estimate
+                u = self.u - self.alpha * complex(p * e.real + q * e.imag, r * e.real + s * e.imag)
+                self.u = u if abs(u) <= self.limit else u * (self.limit / abs(u))
+        if not self.enabled:
+            return 0.0, 0.0
+        v = self.u * rot
+        return v.real, v.imag
+
+
+def revolution_samples(speed: float, dt: float) -> int:
+    """Samples in one revolution at ``speed`` [rad/s] sampled every ``dt`` [s] (at least 1)."""
+    return max(1, round(2.0 * math.pi / (abs(speed) * dt))) if speed else 1
+
+
+def _matrix(gain) -> tuple[tuple[float, float], tuple[float, float]]:
+    """A gain as a real 2x2 matrix: a + i b is [[a, -b], [b, a]]."""
+    if isinstance(gain, (complex, float, int)):
+        g = complex(gain)
+        return (g.real, -g.imag), (g.imag, g.real)
+    (a, b), (c, d) = gain
+    return (float(a), float(b)), (float(c), float(d))
