@@ -1,0 +1,337 @@
+"""rosbag2 recording and reading without ROS: the ``rosbags`` library with the Jazzy typestore.
+
+- ``BagWriter``: a rosbag2 bag (metadata version 9, MCAP by default or sqlite3) that takes CDR bytes, as
+  ``rclpy.serialization.serialize_message`` gives them, or message objects of the Jazzy typestore.
+  ``close()`` always writes ``metadata.yaml``, also when leaving its ``with`` block by an exception such
+  as KeyboardInterrupt, so an interrupted recording is a complete, readable bag of what was written.
+- ``write_result_bag``: a headless ``simulate()`` result written as the plant node publishes it, for
+  tests and benchmarks that need bags without ROS.
+- ``BagReader`` / ``read_bag``: streaming reading of selected topics; every failure to open or read a
+  bag (missing, not a bag, corrupt) is a ``BagError`` whose one-line message names the path.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Iterable, Iterator, NamedTuple
+
+import numpy as np
+from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+from rosbags.rosbag2 import Reader, StoragePlugin, Writer
+from rosbags.typesys import Stores, get_typestore
+
+from . import interface as I
+from . import kernel as K
+
+if TYPE_CHECKING:
+    from .results import SimResult
+
+STORAGES = {"mcap": StoragePlugin.MCAP, "sqlite3": StoragePlugin.SQLITE3}
+BAG_VERSION = 9  # rosbag2 metadata version of Jazzy
+TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+
+# rmw's "infinite" duration, as rosbag2 Jazzy writes unset deadline / lifespan / lease durations
+_INFINITE = QosTime(sec=9223372036, nsec=854775807)
+
+
+class BagError(Exception):
+    """A bag cannot be written, opened or read; the message is one line naming the path."""
+
+
+def qos(depth: int = 1000, *, reliable: bool = True, transient_local: bool = False) -> Qos:
+    """An offered QoS profile as rosbag2 Jazzy records it (keep last ``depth``)."""
+    return Qos(
+        history=QosHistory.KEEP_LAST,
+        depth=depth,
+        reliability=QosReliability.RELIABLE if reliable else QosReliability.BEST_EFFORT,
+        durability=QosDurability.TRANSIENT_LOCAL if transient_local else QosDurability.VOLATILE,
+        deadline=_INFINITE,
+        lifespan=_INFINITE,
+        liveliness=QosLiveliness.AUTOMATIC,
+        liveliness_lease_duration=_INFINITE,
+        avoid_ros_namespace_conventions=False,
+    )
+
+
+# the interface's QoS per topic (interface.py): lockstep topics reliable keep-last 1000, config latched
+DEFAULT_QOS = {
+    I.SENSOR: qos(1000), I.COMMAND: qos(1000), I.CONTACT: qos(1000), I.STATE: qos(1000),
+    I.CONFIG: qos(1, transient_local=True), I.CLOCK: qos(1, reliable=False),
+}
+
+
+def interface_name(name: str) -> str:
+    """The interface.py name of a bag topic: "/amb/contact" and "amb/contact" are both amb/contact."""
+    bare = name.lstrip("/")
+    for cand in (name, bare, "/" + bare):
+        if cand in I.TYPES:
+            return cand
+    return name
+
+
+def bag_topic(name: str) -> str:
+    """The absolute topic name rosbag2 records for interface name ``name`` (no namespace)."""
+    return name if name.startswith("/") else "/" + name
+
+
+def _one_line(exc: BaseException) -> str:
+    return " ".join(str(exc).split()) or type(exc).__name__
+
+
+class BagWriter:
+    """A rosbag2 bag being written. Use as a context manager, or call ``close()`` yourself.
+
+    ``path`` is the bag directory; an existing path is refused (``BagError``) unless ``force``, which
+    removes it first. ``storage`` is "mcap" (default) or "sqlite3".
+    """
+
+    def __init__(self, path: str | Path, storage: str = "mcap", force: bool = False):
+        self.path = Path(path)
+        if storage not in STORAGES:
+            raise BagError(f"bag {str(self.path)!r}: storage {storage!r} is not one of {', '.join(STORAGES)}")
+        if self.path.exists() or self.path.is_symlink():
+            if not force:
+                raise BagError(f"bag {str(self.path)!r} exists already: not overwriting it without --force")
+            if self.path.is_dir() and not self.path.is_symlink():
+                shutil.rmtree(self.path)
+            else:
+                self.path.unlink()
+        self.storage = storage
+        self._writer = Writer(self.path, version=BAG_VERSION, storage_plugin=STORAGES[storage])
+        try:
+            self._writer.open()
+        except Exception as exc:  # parent missing, permissions, ...
+            raise BagError(f"bag {str(self.path)!r} cannot be created: {_one_line(exc)}") from None
+        self._connections: dict[str, Any] = {}
+        self._closed = False
+
+    def topic(self, name: str, msgtype: str | None = None, offered_qos: Qos | None = None) -> None:
+        """Register topic ``name`` (type from ``interface.TYPES`` unless given, "/amb/x" and "amb/x" alike;
+        QoS from DEFAULT_QOS or reliable keep-last 10). Registering the same topic again does nothing."""
+        if name in self._connections:
+            return
+        known = interface_name(name)
+        if msgtype is None:
+            if known not in I.TYPES:
+                raise BagError(f"bag {str(self.path)!r}: no message type known for topic {name!r}")
+            msgtype = I.TYPES[known]
+        profile = offered_qos or DEFAULT_QOS.get(known, qos(10))
+        self._connections[name] = self._writer.add_connection(
+            name, msgtype, typestore=TYPESTORE, serialization_format="cdr", offered_qos_profiles=[profile])
+
+    def write(self, name: str, t_ns: int, data: bytes | memoryview) -> None:
+        """Write one CDR-serialized message received at ``t_ns``; registers the topic on first use."""
+        if self._closed:
+            raise BagError(f"bag {str(self.path)!r} is closed")
+        conn = self._connections.get(name)
+        if conn is None:
+            self.topic(name)
+            conn = self._connections[name]
+        self._writer.write(conn, int(t_ns), data)
+
+    def write_msg(self, name: str, t_ns: int, msg: Any) -> None:
+        """Write a message object of the Jazzy typestore (serialized here)."""
+        self.write(name, t_ns, TYPESTORE.serialize_cdr(msg, msg.__msgtype__))
+
+    def close(self) -> None:
+        """Finish the storage file and write metadata.yaml. Safe to call more than once."""
+        if self._closed:
+            return
+        self._closed = True
+        self._writer.close()
+
+    def __enter__(self) -> "BagWriter":
+        return self
+
+    def __exit__(self, *exc) -> bool:
+        # close, not abort, on any exception (Ctrl-C included): what was written stays a readable bag
+        self.close()
+        return False
+
+
+# ---------------------------------------------------------------------------------------------------
+# message construction (Jazzy typestore classes)
+
+_T = TYPESTORE.types
+Time = _T["builtin_interfaces/msg/Time"]
+Header = _T["std_msgs/msg/Header"]
+Vector3 = _T["geometry_msgs/msg/Vector3"]
+Vector3Stamped = _T["geometry_msgs/msg/Vector3Stamped"]
+JointState = _T["sensor_msgs/msg/JointState"]
+String = _T["std_msgs/msg/String"]
+_EMPTY = np.zeros(0)
+
+
+def header(t_ns: int, frame_id: str = I.FRAME_ID):
+    sec, nsec = divmod(int(t_ns), 1_000_000_000)
+    return Header(stamp=Time(sec=sec, nanosec=nsec), frame_id=frame_id)
+
+
+def stamp_of(msg: Any) -> int:
+    """Header stamp [ns] of a stamped message."""
+    s = msg.header.stamp
+    return s.sec * 1_000_000_000 + s.nanosec
+
+
+def vector3_stamped(t_ns: int, x: float, y: float, z: float):
+    return Vector3Stamped(header=header(t_ns), vector=Vector3(x=float(x), y=float(y), z=float(z)))
+
+
+def joint_state(t_ns: int, names: Iterable[str], position, velocity):
+    return JointState(header=header(t_ns), name=list(names), position=np.asarray(position, dtype=np.float64),
+                      velocity=np.asarray(velocity, dtype=np.float64), effort=_EMPTY)
+
+
+def config_message(cfg) -> Any:
+    """amb/config: the JSON object of ``dict(cfg)``."""
+    return String(data=json.dumps(dict(cfg)))
+
+
+def write_result_bag(result: "SimResult", path: str | Path, storage: str = "mcap", force: bool = False,
+                     state_decimation: int = 1) -> Path:
+    """Write a headless run as the plant node publishes it; returns the bag path.
+
+    Topics are recorded under absolute names ("/amb/state", ...), as ``ros2 bag record`` names them.
+    Per tick k (log time and header stamp ``interface.stamp_ns(k, rate)``): amb/sensor (x_r, y_r, spin
+    angle Omega t_k wrapped to [0, 2 pi); velocity nan, nan, Omega), amb/command, amb/state (every
+    ``state_decimation``-th tick; the record has no bearing velocity, so vx_b, vy_b are nan) and
+    amb/contact (f_c, f_peak, contact share of row k). amb/config once, at stamp 0, before everything.
+
+    amb/command stamped k is the command answering sample k, which the plant applies during tick
+    k + controller.delay_samples: the record's held voltages v_cx, v_cy of row k + delay. The last
+    ``delay`` commands were never applied in the run and are not in the record, so the bag holds
+    ticks - delay command messages (the plant node, which receives them, records one per tick).
+    """
+    if int(state_decimation) != state_decimation or state_decimation < 1:
+        raise BagError(f"bag {str(path)!r}: state_decimation = {state_decimation!r} must be an integer >= 1")
+    cfg = result.cfg
+    rate, omega = cfg["sim.rate_hz"], cfg["Omega"]
+    delay = cfg["controller.delay_samples"]
+    rec = result.rec
+    col = {n: K.REC_COLUMNS.index(n) for n in K.REC_COLUMNS}
+    n = len(rec)
+    ser = TYPESTORE.serialize_cdr
+    js_t, v3_t = JointState.__msgtype__, Vector3Stamped.__msgtype__
+    nan = math.nan
+    CONFIG, SENSOR, COMMAND, STATE, CONTACT = map(bag_topic, (I.CONFIG, I.SENSOR, I.COMMAND, I.STATE, I.CONTACT))
+    with BagWriter(path, storage=storage, force=force) as bag:
+        for name in (CONFIG, SENSOR, COMMAND, STATE, CONTACT):
+            bag.topic(name)
+        bag.write_msg(CONFIG, 0, config_message(cfg))
+        for k in range(n):
+            row = rec[k]
+            ns = I.stamp_ns(k, rate)
+            t = k / rate
+            spin = math.fmod(omega * t, 2 * math.pi) % (2 * math.pi)
+            bag.write(SENSOR, ns, ser(joint_state(ns, I.SENSOR_JOINTS, (row[col["x_r"]], row[col["y_r"]], spin),
+                                                    (nan, nan, omega)), js_t))
+            if k + delay < n:
+                applied = rec[k + delay]
+                bag.write(COMMAND, ns, ser(vector3_stamped(ns, applied[col["v_cx"]], applied[col["v_cy"]], 0.0),
+                                             v3_t))
+            if k % state_decimation == 0:
+                pos = (row[col["x_r"]], row[col["y_r"]], row[col["x_b"]], row[col["y_b"]])
+                vel = (row[col["vx_r"]], row[col["vy_r"]], nan, nan)
+                bag.write(STATE, ns, ser(joint_state(ns, I.STATE_JOINTS, pos, vel), js_t))
+            bag.write(CONTACT, ns, ser(vector3_stamped(ns, row[col["f_c"]], row[col["f_peak"]], row[col["contact"]]),
+                                         v3_t))
+    return Path(path)
+
+
+# ---------------------------------------------------------------------------------------------------
+# reading
+
+
+class TopicInfo(NamedTuple):
+    """A topic of a bag: message type and the message count its metadata gives."""
+
+    name: str
+    msgtype: str
+    count: int
+
+
+class BagMessage(NamedTuple):
+    """One message read: topic name, receive time [ns] (rosbag2 timestamp) and the deserialized message."""
+
+    topic: str
+    log_time_ns: int
+    msg: Any
+
+
+class BagReader:
+    """An open bag for streaming reads. ``path`` is a bag directory (or a single .mcap/.db3 file).
+
+    A bag directory whose metadata.yaml is missing but which holds one .mcap file (a recording that was
+    killed before it could close) is read from that file.
+    """
+
+    def __init__(self, path: str | Path):
+        self.path = Path(path)
+        where = f"bag {str(self.path)!r}"
+        if not self.path.exists():
+            raise BagError(f"{where} does not exist")
+        target = self.path
+        if self.path.is_dir() and not (self.path / "metadata.yaml").exists():
+            files = sorted(self.path.glob("*.mcap"))
+            if len(files) != 1:
+                raise BagError(f"{where} is not a rosbag2 bag: no metadata.yaml")
+            target = files[0]
+        try:
+            self._reader = Reader(target)
+            self._reader.open()
+        except Exception as exc:
+            raise BagError(f"{where} cannot be read: {_one_line(exc)}") from None
+        self.topics: dict[str, TopicInfo] = {}
+        self._conns: dict[str, list] = {}
+        for c in self._reader.connections:
+            old = self.topics.get(c.topic)
+            self.topics[c.topic] = TopicInfo(c.topic, c.msgtype, c.msgcount + (old.count if old else 0))
+            self._conns.setdefault(c.topic, []).append(c)
+
+    def find(self, name: str) -> str | None:
+        """The bag's topic for interface name ``name``: exact, with a leading "/", or the only topic
+        ending in "/name" (a namespaced recording). None if absent or ambiguous."""
+        if name in self.topics:
+            return name
+        bare = name.lstrip("/")
+        for cand in (bare, "/" + bare):
+            if cand in self.topics:
+                return cand
+        hits = [t for t in self.topics if t.endswith("/" + bare)]
+        return hits[0] if len(hits) == 1 else None
+
+    def messages(self, topics: Iterable[str] | None = None, raw: bool = False) -> Iterator[BagMessage]:
+        """Messages of ``topics`` (bag topic names; all if None) in receive-time order, deserialized with
+        the Jazzy typestore (or the CDR bytes if ``raw``)."""
+        names = list(self.topics) if topics is None else list(topics)
+        conns = [c for name in names for c in self._conns.get(name, [])]
+        if not conns:
+            return
+        deser = TYPESTORE.deserialize_cdr
+        try:
+            for conn, ns, data in self._reader.messages(connections=conns):
+                yield BagMessage(conn.topic, ns, data if raw else deser(data, conn.msgtype))
+        except (KeyboardInterrupt, GeneratorExit):
+            raise
+        except Exception as exc:
+            raise BagError(f"bag {str(self.path)!r} is corrupt: {_one_line(exc)}") from None
+
+    def close(self) -> None:
+        if self._reader.is_open:
+            self._reader.close()
+
+    def __enter__(self) -> "BagReader":
+        return self
+
+    def __exit__(self, *exc) -> bool:
+        self.close()
+        return False
+
+
+def read_bag(path: str | Path, topics: Iterable[str] | None = None, raw: bool = False) -> Iterator[BagMessage]:
+    """Stream the messages of ``topics`` (all if None) from the bag at ``path``; see BagReader."""
+    with BagReader(path) as bag:
+        yield from bag.messages(topics, raw=raw)
