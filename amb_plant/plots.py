@@ -65,3 +65,16 @@ def flash_figure(profiles, title: str = "Surface temperature rise around the con
 def save(fig, path) -> None:
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def contact_overlay_figure(series, title: str = "Contact force"):
+    """Figure 4 style: contact force [kN] against time for several runs, ``series`` of (label, t [s], f_c [N])."""
+    fig, ax = plt.subplots(figsize=(10, 4.5))
+    for label, t, f_c in series:
+        ax.plot(np.asarray(t), np.asarray(f_c) / 1e3, lw=0.7, label=label)
+    ax.set(xlabel="t [s]", ylabel="contact force f_c [kN]", title=title)
+    ax.grid(alpha=0.3)
+    if series:
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    return fig
