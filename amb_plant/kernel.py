@@ -46,8 +46,9 @@ MON_IN, MON_PEN, MON_T, MON_COUNT, MON_PEAK, MON_LAST_END, MON_MAX = range(7)
 MON_SIZE = 7
 
 # record columns (one row per tick, sampled at the tick's start unless noted)
-(R_T, R_XR, R_YR, R_VXR, R_VYR, R_XB, R_YB, R_FC, R_FPEAK, R_VCX, R_VCY, R_CONTACT) = range(12)
-REC_COLUMNS = ("t", "x_r", "y_r", "vx_r", "vy_r", "x_b", "y_b", "f_c", "f_peak", "v_cx", "v_cy", "contact")
+(R_T, R_XR, R_YR, R_VXR, R_VYR, R_XB, R_YB, R_FC, R_FPEAK, R_VCX, R_VCY, R_CONTACT, R_VXB, R_VYB) = range(14)
+REC_COLUMNS = ("t", "x_r", "y_r", "vx_r", "vy_r", "x_b", "y_b", "f_c", "f_peak", "v_cx", "v_cy", "contact",
+               "vx_b", "vy_b")
 # f_peak: largest force during the tick; v_cx, v_cy: voltages held during the tick; contact: share of it in contact
 
 
@@ -211,6 +212,8 @@ def record_sample(row, t, s, p):
     row[R_VYR] = s[VYR]
     row[R_XB] = s[XB]
     row[R_YB] = s[YB]
+    row[R_VXB] = s[VXB]
+    row[R_VYB] = s[VYB]
     row[R_FC] = state_force(s, p)
 
 

@@ -27,7 +27,7 @@ class SimResult:
     wall_time_s: float
 
     def __getitem__(self, column: str) -> np.ndarray:
-        """A record column by name: t [s], x_r, y_r, x_b, y_b [m], vx_r, vy_r [m/s], f_c, f_peak [N],
+        """A record column by name: t [s], x_r, y_r, x_b, y_b [m], vx_r, vy_r, vx_b, vy_b [m/s], f_c, f_peak [N],
         v_cx, v_cy [V], contact [share of the tick]."""
         return self.rec[:, K.REC_COLUMNS.index(column)]
 

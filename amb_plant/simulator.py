@@ -31,7 +31,7 @@ def simulate(cfg: Config, controller: Controller | None = None, *, progress: boo
     plant = Plant(cfg)
     n = int(round(cfg["sim.duration"] * cfg["sim.rate_hz"]))
     rec = np.full((n, len(K.REC_COLUMNS)), np.nan)
-    kick_tick, kick = _schedule_shock(cfg, plant)
+    kick_tick, kick = schedule_shock(cfg, plant)
     delay = cfg["controller.delay_samples"]
     if controller is None:
         gains = np.array(PIDGains.from_config(cfg).vector())
@@ -75,7 +75,7 @@ def simulate(cfg: Config, controller: Controller | None = None, *, progress: boo
     return SimResult(cfg, rec, plant.episode_table(), plant.episode_count, plant.in_contact, wall)
 
 
-def _schedule_shock(cfg: Config, plant: Plant) -> tuple[int, tuple[float, float]]:
+def schedule_shock(cfg: Config, plant: Plant) -> tuple[int, tuple[float, float]]:
     """Tick of a velocity shock and its (dvx, dvy) [m/s]; a pulse is set on the plant directly."""
     kind = cfg["shock.kind"]
     if kind == "velocity":

@@ -123,3 +123,20 @@ def flash_temperature(cfg: Config, f_c: float | None = None, omega_c: float | No
     s_over_a = np.linspace(-1.0, 1.0, points)
     rise = np.array([coef * flash_integral(x * pe_b, pe_b) for x in s_over_a])
     return FlashResult(f_c, s_over_a, rise, a, pe_b, pe_r, alpha)
+
+
+class MaxRiseTable:
+    """Maximum flash rise [K] against normal force, tabulated once on a log grid and interpolated in
+    log-log (the rise grows close to f_c^(3/4)), for a live estimate at a few hundred hertz."""
+
+    def __init__(self, cfg: Config, f_min: float = 10.0, f_max: float = 1.0e6, points: int = 25,
+                 profile_points: int = 41):
+        self.log_f = np.linspace(math.log(f_min), math.log(f_max), points)
+        self.log_rise = np.log([flash_temperature(cfg, f_c=math.exp(x), points=profile_points).max_rise_K
+                                for x in self.log_f])
+
+    def __call__(self, f_c: float) -> float:
+        """Maximum rise [K] at normal force ``f_c`` [N] (0 for no contact)."""
+        if not f_c > 0.0:
+            return 0.0
+        return float(math.exp(np.interp(math.log(f_c), self.log_f, self.log_rise)))

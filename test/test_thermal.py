@@ -65,3 +65,13 @@ def test_bad_inputs_are_rejected():
         flash_temperature(CFG, f_c=-1.0)
     with pytest.raises(ValueError, match="omega_c"):
         flash_temperature(CFG.with_values({"Omega": 0.0}), f_c=1e3)
+
+
+def test_max_rise_table_interpolates_the_direct_profile():
+    from amb_plant.thermal import MaxRiseTable
+
+    table = MaxRiseTable(CFG, f_min=1e3, f_max=1e5, points=11, profile_points=41)
+    for f in (1.7e3, 15e3, 44e3):
+        direct = flash_temperature(CFG, f_c=f, points=41).max_rise_K
+        assert table(f) == pytest.approx(direct, rel=0.01)
+    assert table(0.0) == 0.0

@@ -1,0 +1,127 @@
+"""The controller node: amb_controller.AMBController (PID + synchronous-harmonic compensation) over ROS 2.
+
+Answers every amb/sensor message at once with an amb/command carrying that message's stamp. A sample
+with the stamp of the previous one is answered again with the same command (the law is not stepped
+twice); a stamp earlier than the previous one means the plant was reset, and the law is reset too.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import Vector3Stamped
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_srvs.srv import SetBool
+
+from amb_controller import AMBController
+
+from .. import interface as I
+from ..frames import phase_lag_deg
+from .parameters import NodeParam, NodeParameters
+from .plant_node import RELIABLE, run_node
+
+OWN = (
+    NodeParam("diagnostics_period", 1.0, "s", "wall time between /diagnostics messages", lo=0.01, hi=3600.0),
+)
+
+
+class ControllerNode(Node):
+    """Thin ROS shell over AMBController; gains and harmonic settings are the controller.* parameters."""
+
+    def __init__(self, **kwargs):
+        super().__init__(I.CONTROLLER_NODE, **kwargs)
+        self.params = NodeParameters(self, OWN)
+        self.law = AMBController.from_config(self.params.config)
+        self.executor_ = SingleThreadedExecutor(context=self.context)
+        self.executor_.add_node(self)
+        self.pub_command = self.create_publisher(Vector3Stamped, I.COMMAND, RELIABLE)
+        self.pub_sync = self.create_publisher(Vector3Stamped, I.SYNCHRONOUS, 10)
+        self.pub_harmonic = self.create_publisher(Vector3Stamped, I.HARMONIC, 10)
+        self.pub_diag = self.create_publisher(DiagnosticArray, I.DIAGNOSTICS, 10)
+        self.create_subscription(JointState, I.SENSOR, self._on_sample, RELIABLE)
+        self.create_service(SetBool, "~/" + I.ENABLE_HARMONIC, self._srv_enable)
+        self.command = Vector3Stamped()
+        self.last_ns = -1
+        self.updates_seen = 0
+        self.counts = {"samples": 0, "rejected_samples": 0, "resets": 0, "repeats": 0}
+        self.create_timer(self.params.values["diagnostics_period"], self.publish_diagnostics)
+
+    def run(self) -> None:
+        while rclpy.ok():
+            self.executor_.spin_once(timeout_sec=0.1)
+
+    def finish(self, reason: str) -> None:
+        self.get_logger().info(f"controller {reason}: " + ", ".join(f"{k} {v}" for k, v in self.counts.items()))
+
+    def _on_sample(self, msg: JointState) -> None:
+        ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        try:
+            pos = {n: msg.position[i] for i, n in enumerate(msg.name)}
+            x, y, angle = (float(pos[n]) for n in I.SENSOR_JOINTS)
+        except (KeyError, IndexError, ValueError, TypeError):
+            x = math.nan
+        if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(angle)):
+            self.counts["rejected_samples"] += 1
+            if self.counts["rejected_samples"] in (1, 10, 100, 1000):
+                self.get_logger().warning(f"rejected sensor message (names {list(msg.name)}, values "
+                                          f"{list(msg.position)}): need finite {', '.join(I.SENSOR_JOINTS)}")
+            return
+        if ns == self.last_ns:
+            self.counts["repeats"] += 1
+        else:
+            if ns < self.last_ns:
+                self.counts["resets"] += 1
+                self.law.reset()
+            self.last_ns = ns
+            self.counts["samples"] += 1
+            self.command.vector.x, self.command.vector.y = self.law.step(x, y, angle)
+        self.command.header.stamp = msg.header.stamp
+        self.pub_command.publish(self.command)
+        h = self.law.harmonic
+        if h.updates != self.updates_seen:
+            self.updates_seen = h.updates
+            self._publish_harmonic(msg.header.stamp)
+
+    def _publish_harmonic(self, stamp) -> None:
+        h, cfg = self.law.harmonic, self.params.config
+        c = h.estimate
+        sync = Vector3Stamped()
+        sync.header.stamp = stamp
+        sync.vector.x, sync.vector.y = c.real, c.imag
+        sync.vector.z = phase_lag_deg(cfg["phi"], math.atan2(c.imag, c.real))
+        self.pub_sync.publish(sync)
+        harm = Vector3Stamped()
+        harm.header.stamp = stamp
+        harm.vector.x, harm.vector.y, harm.vector.z = h.u.real, h.u.imag, float(h.enabled)
+        self.pub_harmonic.publish(harm)
+
+    def _srv_enable(self, request, response):
+        self.law.harmonic.enabled = bool(request.data)
+        response.success = True
+        response.message = f"synchronous-harmonic compensation {'on' if request.data else 'off'}, |u| = {abs(self.law.harmonic.u):.4g} V"
+        return response
+
+    def publish_diagnostics(self) -> None:
+        h = self.law.harmonic
+        values = {**self.counts, "harmonic": h.enabled, "harmonic_u_V": abs(h.u),
+                  "synchronous_amplitude_m": abs(h.estimate)}
+        status = DiagnosticStatus(level=DiagnosticStatus.OK, name=f"{self.get_name()}: controller",
+                                  message="harmonic on" if h.enabled else "PID", hardware_id="amb_plant",
+                                  values=[KeyValue(key=k, value=str(v)) for k, v in values.items()])
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self.pub_diag.publish(msg)
+
+
+def main(args: list[str] | None = None) -> int:
+    """``ros2 run amb_plant controller [--ros-args ...]``."""
+    return run_node(ControllerNode, sys.argv if args is None else args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

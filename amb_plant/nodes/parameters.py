@@ -1,0 +1,118 @@
+"""ROS parameters for the nodes: every amb_plant.params key declared up front with its unit and range,
+the paper's symbols accepted as names (``-p m_r:=20.0``), and values validated by amb_plant.params."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from ..params import ALIASES, SCHEMA, Config, ParameterError
+
+
+@dataclass(frozen=True)
+class NodeParam:
+    """A node's own setting (not part of the physics Config): name, default, unit, range, meaning."""
+
+    name: str
+    default: Any
+    unit: str
+    doc: str
+    lo: float | None = None
+    hi: float | None = None
+    choices: tuple = ()
+    read_only: bool = False
+
+    def check(self, value: Any) -> Any:
+        if self.choices:
+            if value not in self.choices:
+                raise ParameterError(f"{self.name} = {value!r} is not allowed: one of {', '.join(self.choices)}")
+            return value
+        if isinstance(self.default, bool):
+            if not isinstance(value, bool):
+                raise ParameterError(f"{self.name} = {value!r} is not a bool: allowed true or false")
+            return value
+        if isinstance(self.default, str):
+            return str(value)
+        kind = int if isinstance(self.default, int) else float
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or (kind is int and not float(value).is_integer()):
+            raise ParameterError(f"{self.name} = {value!r} is not a {kind.__name__}: allowed [{self.lo:g}, {self.hi:g}] {self.unit}")
+        v = kind(value)
+        if not (math.isfinite(v) and self.lo <= v <= self.hi):
+            raise ParameterError(f"{self.name} = {value!r} is out of range: allowed [{self.lo:g}, {self.hi:g}] {self.unit}")
+        return v
+
+
+def _descriptor(doc: str, unit: str, range_text: str, lo=None, hi=None, kind=float, read_only=False):
+    d = ParameterDescriptor(description=f"{doc} [{unit or '-'}], allowed {range_text}", read_only=read_only,
+                            dynamic_typing=True)
+    if lo is not None and hi is not None and math.isfinite(lo) and math.isfinite(hi):
+        if kind is int:
+            d.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=1)]
+        elif kind is float:
+            d.floating_point_range = [FloatingPointRange(from_value=float(lo), to_value=float(hi), step=0.0)]
+    return d
+
+
+class NodeParameters:
+    """Declares the physics keys and a node's own settings on ``node``; ``config`` is the validated Config.
+
+    Physics keys can be changed at run time (validated as a whole, so cross-checks such as c_r < c_m
+    hold); the node decides when a change takes effect. Unknown names given at start raise ParameterError.
+    """
+
+    def __init__(self, node: Node, own: tuple[NodeParam, ...]):
+        self.node = node
+        self.own = {p.name: p for p in own}
+        # rclpy keeps --ros-args / params-file values here until declared: give paper symbols their key
+        overrides = node._parameter_overrides
+        for name in list(overrides):
+            if name in ALIASES:
+                overrides[ALIASES[name]] = Parameter(ALIASES[name], value=overrides.pop(name).value)
+        unknown = sorted(n for n in overrides if n not in self.own and n not in {p.key for p in SCHEMA}
+                         and n != "use_sim_time")
+        if unknown:
+            raise ParameterError(f"unknown parameter(s) {', '.join(unknown)} for node {node.get_name()!r}: "
+                                 "`amb params` lists the physics keys, the README the node's own")
+        node.declare_parameters("", [
+            (p.key, p.default, _descriptor(p.doc, p.unit, p.range_text(), p.lo, p.hi, p.kind))
+            for p in SCHEMA])
+        node.declare_parameters("", [
+            (p.name, p.default, _descriptor(p.doc, p.unit, _own_range(p), p.lo, p.hi, type(p.default), p.read_only))
+            for p in own])
+        values = {p.key: node.get_parameter(p.key).value for p in SCHEMA}
+        self.config = Config(values)
+        self.values = {name: p.check(node.get_parameter(name).value) for name, p in self.own.items()}
+        node.add_on_set_parameters_callback(self._on_set)
+
+    def _on_set(self, params: list[Parameter]) -> SetParametersResult:
+        changes, own = {}, {}
+        try:
+            for prm in params:
+                if prm.name in self.own:
+                    own[prm.name] = self.own[prm.name].check(prm.value)
+                elif prm.name != "use_sim_time":
+                    changes[prm.name] = prm.value
+            config = self.config.with_values(changes) if changes else self.config
+        except ParameterError as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        self.config = config
+        self.values.update(own)
+        return SetParametersResult(successful=True)
+
+
+def _own_range(p: NodeParam) -> str:
+    if p.choices:
+        return "one of " + ", ".join(p.choices)
+    if p.lo is None:
+        return "any"
+    return f"[{p.lo:g}, {p.hi:g}]"
+
+
+def config_overrides(cfg: Config) -> dict[str, Any]:
+    """The Config as ROS parameter values (a params file's ``ros__parameters`` mapping)."""
+    return dict(cfg.items())
