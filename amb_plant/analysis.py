@@ -14,10 +14,11 @@ Relation to ``SimResult.summary()`` for the same run, recorded at every tick:
   sync_amplitude_m, max_displacement_m, ticks, sim_time_s: the same numbers (the same samples and
   the same formulas; differences are floating-point summation order only).
 - contact_episodes: counted at tick resolution from the contact share (an episode starts at a tick with
-  share > 0 after one with share 0 and ends at the next tick with share 0). The kernel times episodes
-  at substep resolution, so two kernel episodes separated by less than a whole free tick are one
-  episode here: the count is at most the kernel's, and every kernel episode lies inside one of these.
-  start_s is the start of the first tick in contact, end_s the end of the last one.
+  share > 0 after one with share 0 and ends at the next tick with share 0). The kernel detects contact
+  at substep starts and interpolates onset and end between them, so two kernel episodes separated by
+  less than a whole free tick are one episode here: the count is at most the kernel's (equal for the
+  case study), and every kernel episode lies inside one of these, its onset at most one substep before.
+  start_s is the start of the first tick in contact, end_s the end of the last one (None if ongoing).
 - in_contact_at_end: the last tick is in contact for all of it, or contact began during it.
 - wall_time_s and realtime_factor: a bag holds logical time only, so both are NaN (null in JSON).
 """
