@@ -1,4 +1,5 @@
-"""ament_python package amb_plant (also pip-installable: `pip install .` gives the `amb` command)."""
+"""ament_python package amb_plant: colcon installs plant, controller and amb under lib/amb_plant (setup.cfg);
+`pip install .` puts them on PATH, where `amb plant` / `amb controller` run the same nodes."""
 
 from glob import glob
 
@@ -9,11 +10,12 @@ package_name = "amb_plant"
 setup(
     name=package_name,
     version="0.1.0",
-    packages=["amb_plant", "amb_controller"],
+    packages=["amb_plant", "amb_plant.nodes", "amb_controller"],
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
         ("share/" + package_name + "/config", glob("config/*.yaml")),
+        ("share/" + package_name + "/launch", glob("launch/*.launch.py")),
     ],
     install_requires=["setuptools"],
     zip_safe=True,
@@ -25,6 +27,8 @@ setup(
     entry_points={
         "console_scripts": [
             "amb = amb_plant.cli:main",
+            "plant = amb_plant.nodes.plant_node:main",
+            "controller = amb_plant.nodes.controller_node:main",
         ],
     },
 )

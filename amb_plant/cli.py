@@ -1,4 +1,4 @@
-"""The ``amb`` command: headless simulation, flash temperature and the touchdown outcome map."""
+"""The ``amb`` command: headless simulation, flash temperature, outcome map, ROS 2 nodes and experiments, bags."""
 
 from __future__ import annotations
 
@@ -7,6 +7,8 @@ import json
 import sys
 from pathlib import Path
 
+from .analysis import add_parser as add_analyze_parser
+from .bag import BagError
 from .events import OUTCOMES
 from .params import SCHEMA, Config, ParameterError
 
@@ -87,6 +89,27 @@ def cmd_sweep(args) -> int:
     return 0 if result.complete else 130
 
 
+def cmd_node(args) -> int:
+    """Run the plant or controller node; arguments after the node name go to ROS (--ros-args ...)."""
+    if args.command == "plant":
+        from .nodes.plant_node import main as node_main
+    else:
+        from .nodes.controller_node import main as node_main
+    return node_main([f"amb {args.command}", *args.ros_args])
+
+
+def cmd_experiment(args) -> int:
+    from .nodes.experiment import run_experiment
+
+    cfg = _config(args)
+    summary = run_experiment(cfg, args.mode, progress=sys.stderr.isatty() and not args.json)
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        _print_table({k: v for k, v in summary.items() if k != "episodes"})
+    return 0 if summary.get("end") == "completed" else 130 if summary.get("end") == "interrupted" else 1
+
+
 def cmd_params(args) -> int:
     """List every parameter with its unit, range and default (markdown table)."""
     print("| key | symbol | default | unit | allowed | meaning |\n|---|---|---|---|---|---|")
@@ -116,6 +139,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--jobs", type=int, help="worker processes (default: all cores)")
     p.add_argument("--out", type=Path, default=Path("out"), help="directory for sweep.json and sweep.png")
     p.set_defaults(func=cmd_sweep)
+    for name, what in (("plant", "the plant node"), ("controller", "the controller node (PID + harmonic)")):
+        p = sub.add_parser(name, help=f"run {what}: amb {name} [--ros-args -p key:=value ...]")
+        p.add_argument("ros_args", nargs=argparse.REMAINDER, help="ROS arguments, e.g. --ros-args -p mode:=realtime")
+        p.set_defaults(func=cmd_node)
+    p = sub.add_parser("experiment", help="plant and controller as separate processes over ROS 2, summarised")
+    _common(p)
+    p.add_argument("--duration", type=float, help="logical time [s] (sets sim.duration)")
+    p.add_argument("--mode", default="lockstep", help="lockstep (default), realtime or internal")
+    p.set_defaults(func=cmd_experiment)
+    add_analyze_parser(sub)
     p = sub.add_parser("params", help="list every parameter, unit and allowed range")
     p.set_defaults(func=cmd_params)
     return ap
@@ -125,7 +158,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except ParameterError as exc:
+    except (ParameterError, BagError) as exc:
         print(f"amb: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
