@@ -555,7 +555,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print the combined JSON instead of a table")
     p.add_argument("--topics", nargs="+", metavar="KEY=NAME",
                    help=f"topic names for {', '.join(TOPIC_KEYS)} (defaults {', '.join(TOPIC_KEYS.values())})")
-    p.add_argument("--config", type=Path, help="parameters for bags without amb/config (default config/case_study.yaml)")
+    p.add_argument("--config", type=Path,
+                   help="parameters for bags without amb/config (default config/case_study.yaml)")
     p.add_argument("--set", action="append", metavar="KEY=VALUE",
                    help="override a parameter (also over a bag's amb/config, e.g. sim.window); repeatable")
     p.set_defaults(func=cmd_analyze)

@@ -146,7 +146,8 @@ def main() -> None:
             print(f"  baseline read + deserialize: {base['messages']} msgs in {base['wall_s']:.2f} s = {rb:,.0f} msg/s,"
                   f" peak RSS {base['peak_rss_mb']:.0f} MB (+{base['rss_growth_mb']:.1f} over its start)")
             print(f"  analysis:                    {ana['messages']} msgs in {ana['wall_s']:.2f} s = {ra:,.0f} msg/s,"
-                  f" peak RSS {ana['peak_rss_mb']:.0f} MB (+{ana['rss_growth_mb']:.1f}; RSS {ana['rss_start_mb']:.0f} -> "
+                  f" peak RSS {ana['peak_rss_mb']:.0f} MB (+{ana['rss_growth_mb']:.1f};"
+                  f" RSS {ana['rss_start_mb']:.0f} -> "
                   f"{ana['rss_end_mb']:.0f} MB) ({ana['outcome']}, {ana['episodes']} episodes,"
                   f" trace {ana['trace']} points, {ana['lag_windows']} lag windows)")
             print(f"  ratio analysis / baseline: {ra / rb:.2f}")

@@ -91,7 +91,7 @@ def test_phase_lag_over_time_settles_on_the_end_window_value(case_bag):
 
 
 def test_state_decimation_keeps_the_contact_figures_exact(case, tmp_path):
-    a = analyze_bag(write_result_bag(case, tmp_path / "dec", state_decimation=4))
+    a = analyze_bag(write_result_bag(case, tmp_path / "dec", state_decimation=4), progress=True)  # with a bar
     got, want = a.summary(), case.summary()
     for key in ("peak_contact_force_N", "steady_contact_force_N", "contact_episodes", "ticks", "in_contact_at_end"):
         assert got[key] == want[key], key
