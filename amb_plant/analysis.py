@@ -391,6 +391,8 @@ def analyze_bag(path: str | Path, cfg: Config | None = None, topics: Mapping[str
             bar.update(n - bar.n)
             bar.close()
         stream.finish()
+        if stream.n_contact == 0 or stream.n_state == 0:
+            raise BagError(f"bag {str(path)!r} has no messages on {contact_topic if stream.n_contact == 0 else state_topic}")
         counts = {t: info.count for t, info in bag.topics.items()}
     read = {"contact": stream.n_contact, "state": stream.n_state}
     return BagAnalysis(path, run_cfg, source, {k: v for k, v in found.items() if v}, counts, stream, read)

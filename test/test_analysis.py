@@ -11,7 +11,7 @@ import pytest
 from amb_plant import Config, simulate
 from amb_plant.analysis import TRACE_POINTS, add_parser, analyze, analyze_bag
 from amb_plant.plant import auto_substeps
-from amb_plant.bag import BagReader, BagWriter, write_result_bag
+from amb_plant.bag import BagError, BagReader, BagWriter, write_result_bag
 from amb_plant.results import SimResult
 
 CASE = "config/case_study.yaml"
@@ -193,3 +193,22 @@ def test_command_line(case, case_bag, tmp_path, capsys):
         assert all(w in err for w in words)
     assert _amb(["analyze", str(case_bag), "--topics", "speed=/x"]) == 2
     assert "--topics" in capsys.readouterr().err
+
+
+def test_amb_main_runs_analyze(case_bag, tmp_path, capsys):
+    from amb_plant.cli import main
+
+    assert main(["analyze", str(case_bag), "--out", str(tmp_path / "o"), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["bags"]["beta135"]["summary"]["outcome"] == "forward rub"
+    assert main(["analyze", str(tmp_path / "missing")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("amb: error: ") and str(tmp_path / "missing") in err and err.count("\n") == 1
+
+
+def test_bag_without_messages_is_an_error(tmp_path):
+    path = tmp_path / "empty"
+    with BagWriter(path) as bag:
+        bag.topic("/amb/contact")
+        bag.topic("/amb/state")
+    with pytest.raises(BagError, match="no messages"):
+        analyze_bag(path)
