@@ -197,7 +197,7 @@ def write_result_bag(result: "SimResult", path: str | Path, storage: str = "mcap
     Topics are recorded under absolute names ("/amb/state", ...), as ``ros2 bag record`` names them.
     Per tick k (log time and header stamp ``interface.stamp_ns(k, rate)``): amb/sensor (x_r, y_r, spin
     angle Omega t_k wrapped to [0, 2 pi); velocity nan, nan, Omega), amb/command, amb/state (every
-    ``state_decimation``-th tick; the record has no bearing velocity, so vx_b, vy_b are nan) and
+    ``state_decimation``-th tick; vx_b, vy_b from the record, nan if it has no such columns) and
     amb/contact (f_c, f_peak, contact share of row k). amb/config once, at stamp 0, before everything.
 
     amb/command stamped k is the command answering sample k, which the plant applies during tick
@@ -213,6 +213,7 @@ def write_result_bag(result: "SimResult", path: str | Path, storage: str = "mcap
     rec = result.rec
     col = {n: K.REC_COLUMNS.index(n) for n in K.REC_COLUMNS}
     n = len(rec)
+    ivxb, ivyb = col.get("vx_b"), col.get("vy_b")  # records without bearing velocity: nan in the bag
     ser = TYPESTORE.serialize_cdr
     js_t, v3_t = JointState.__msgtype__, Vector3Stamped.__msgtype__
     nan = math.nan
@@ -234,7 +235,8 @@ def write_result_bag(result: "SimResult", path: str | Path, storage: str = "mcap
                                              v3_t))
             if k % state_decimation == 0:
                 pos = (row[col["x_r"]], row[col["y_r"]], row[col["x_b"]], row[col["y_b"]])
-                vel = (row[col["vx_r"]], row[col["vy_r"]], nan, nan)
+                vel = (row[col["vx_r"]], row[col["vy_r"]], row[ivxb] if ivxb is not None else nan,
+                       row[ivyb] if ivyb is not None else nan)
                 bag.write(STATE, ns, ser(joint_state(ns, I.STATE_JOINTS, pos, vel), js_t))
             bag.write(CONTACT, ns, ser(vector3_stamped(ns, row[col["f_c"]], row[col["f_peak"]], row[col["contact"]]),
                                          v3_t))

@@ -118,6 +118,7 @@ def test_recorded_fields_round_trip(tmp_path, result):
                                                                       result["contact"][50])
     assert list(state.name) == list(I.STATE_JOINTS)
     np.testing.assert_array_equal(state.position, [result[c][50] for c in ("x_r", "y_r", "x_b", "y_b")])
+    np.testing.assert_array_equal(state.velocity, [result[c][50] for c in ("vx_r", "vy_r", "vx_b", "vy_b")])
     assert list(sensor.name) == list(I.SENSOR_JOINTS) and sensor.velocity[2] == result.cfg["Omega"]
     assert sensor.position[2] == pytest.approx(math.fmod(1000.0 * 50e-4, 2 * math.pi))
     assert command.vector.x == result["v_cx"][51] and command.vector.y == result["v_cy"][51]  # applied in tick 51
