@@ -1,0 +1,62 @@
+#!/usr/bin/env python3
+"""A controller of your own for the amb_plant plant node, using nothing but rclpy and standard messages.
+
+Contract (README, "Interface contract"): read sensor_msgs/JointState on amb/sensor (position = x, y [m],
+spin angle [rad]); answer each sample at once with geometry_msgs/Vector3Stamped on amb/command
+(vector.x, vector.y = control voltages [V]) carrying the sample's header.stamp. Both reliable. A repeated
+stamp is answered with the same command. This one is a PD law at the plant's 10 kHz sample rate.
+
+    python3 examples/external_controller.py [--ros-args -p kp:=24796.5 -p kd:=18.251]
+"""
+
+import rclpy
+from geometry_msgs.msg import Vector3Stamped
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, QoSReliabilityPolicy
+from sensor_msgs.msg import JointState
+
+QOS = QoSProfile(depth=1000, reliability=QoSReliabilityPolicy.RELIABLE)
+
+
+class PDController(Node):
+    def __init__(self):
+        super().__init__("external_controller")
+        self.kp = self.declare_parameter("kp", 24796.5).value       # [V/m]
+        self.kd = self.declare_parameter("kd", 18.251).value        # [V s/m]
+        self.dt = 1.0 / self.declare_parameter("rate_hz", 10000.0).value
+        self.v_max = self.declare_parameter("v_max", 10.0).value    # [V]
+        self.pub = self.create_publisher(Vector3Stamped, "amb/command", QOS)
+        self.create_subscription(JointState, "amb/sensor", self.on_sample, QOS)
+        self.last = None          # (stamp, x, y) of the previous sample
+        self.cmd = Vector3Stamped()
+
+    def on_sample(self, msg: JointState) -> None:
+        x, y = msg.position[0], msg.position[1]
+        stamp = (msg.header.stamp.sec, msg.header.stamp.nanosec)
+        if self.last is None or stamp != self.last[0]:
+            px, py = (x, y) if self.last is None else self.last[1:]
+            self.cmd.vector.x = self.clamp(self.kp * x + self.kd * (x - px) / self.dt)
+            self.cmd.vector.y = self.clamp(self.kp * y + self.kd * (y - py) / self.dt)
+            self.last = (stamp, x, y)
+        self.cmd.header.stamp = msg.header.stamp
+        self.pub.publish(self.cmd)
+
+    def clamp(self, v: float) -> float:
+        return max(-self.v_max, min(self.v_max, v))
+
+
+def main():
+    rclpy.init()
+    node = PDController()
+    try:
+        while rclpy.ok():
+            rclpy.spin_once(node, timeout_sec=0.1)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()

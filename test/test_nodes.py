@@ -1,0 +1,142 @@
+"""Plant and controller nodes over real DDS between processes (loopback only, a domain per test)."""
+
+import json
+import math
+import signal
+
+import pytest
+from std_srvs.srv import SetBool, Trigger
+
+from amb_plant import Config, simulate
+from amb_plant.nodes.experiment import run_experiment
+from rostest import log_of, read_json, ros_env, wait_exit
+
+CASE = Config.load("config/case_study.yaml", ["sim.duration=0.3", "sim.window=0.1"])
+# a balanced rotor at rest in the centre: no contact until a shock
+QUIET = {"rotor.eccentricity": 0.0, "initial.x_r": 0.0, "initial.speed": 0.0}
+WALL_ONLY = {"wall_time_s", "realtime_factor"}
+
+
+def test_lockstep_experiment_equals_the_headless_core(domain, monkeypatch):
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    over_dds = run_experiment(CASE, "lockstep")
+    headless = simulate(CASE)
+    assert over_dds["mode"] == "lockstep" and over_dds["end"] == "completed"
+    assert over_dds["ticks_per_s"] > 0
+    expected = headless.summary()
+    for key in expected.keys() - WALL_ONLY:
+        assert over_dds[key] == expected[key], key
+    assert over_dds["episodes"] == headless.episode_list()
+    assert over_dds["commands"] == expected["ticks"] and over_dds["missing_commands"] == 0
+
+
+def test_shock_via_service_then_contact_via_service(procs, client, tmp_path):
+    plant = procs.node("plant", {**QUIET, "sim.duration": 30.0, "exit_at_end": True})
+    procs.node("controller", QUIET)
+    before = client.call(Trigger, "/plant/contact_state")
+    state = json.loads(before.message)
+    assert before.success is False and state["contact_episodes"] == 0 and state["time_since_last_contact_s"] is None
+    refused = client.call(Trigger, "/plant/inject_shock")
+    assert refused.success is False and "shock.kind" in refused.message
+    bad = client.set_parameters("/plant", {"shock.speed": -1.0})
+    assert not bad[0].successful and "shock.speed" in bad[0].reason and "-1" in bad[0].reason
+    bad = client.set_parameters("/plant", {"bearing.clearance": 9e-4})   # in its range, but not below c_m
+    assert not bad[0].successful and "c_m" in bad[0].reason
+    ok = client.set_parameters("/plant", {"shock.kind": "velocity", "shock.speed": 0.5, "shock.beta_deg": 30.0})
+    assert all(r.successful for r in ok)
+    shot = client.call(Trigger, "/plant/inject_shock")
+    assert shot.success and "0.5 m/s at 30 deg" in shot.message
+
+    def touched():
+        s = json.loads(client.call(Trigger, "/plant/contact_state").message)
+        return s if s["contact_episodes"] >= 1 else None
+
+    state = client.spin_until(touched, 60.0, "a contact episode after the shock")
+    assert state["peak_contact_force_N"] > 0
+    # 0.5 m/s from the centre reaches c_r = 0.5 mm in about 1 ms: contact starts soon after the shock tick
+    shock_tick = int(shot.message.split("tick ")[1].split()[0])
+    assert state["tick"] > shock_tick
+    paused = client.call(SetBool, "/plant/pause", SetBool.Request(data=True))
+    assert paused.success and "paused" in paused.message
+    assert client.call(Trigger, "/plant/reset").success
+    assert plant.poll() is None
+
+
+def test_killing_the_controller_applies_the_timeout_policy(procs, client, tmp_path):
+    summary = tmp_path / "summary.json"
+    # a 1 um unbalance: the rotor is off its unstable open-loop equilibrium once the AMB is off
+    plant = procs.node("plant", {**QUIET, "rotor.eccentricity": 1e-6, "sim.duration": 1.0, "sim.window": 0.1,
+                                 "exit_at_end": True, "command_timeout": 0.2, "timeout_policy": "zero",
+                                 "summary_path": str(summary)})
+    controller = procs.node("controller", QUIET)
+
+    def ticks():
+        s = json.loads(client.call(Trigger, "/plant/contact_state").message)
+        return s["tick"] if s["tick"] > 500 else None
+
+    client.spin_until(ticks, 60.0, "the plant running under control")
+    controller.send_signal(signal.SIGKILL)
+    controller.wait(10)
+    assert wait_exit(plant, 60.0) == 0
+    s = read_json(summary)
+    assert s["end"] == "completed" and s["ticks"] == 10000
+    assert s["missing_commands"] > 0
+    # zero voltage leaves only the AMB's negative bias stiffness: the balanced rotor falls into contact
+    assert s["contact_episodes"] >= 1
+    assert "policy zero" in log_of(plant)
+
+
+def test_bad_commands_are_rejected_and_counted(procs, client, tmp_path):
+    """The test process is the controller: it answers one sample with NaN, one with 1 kV, one twice late."""
+    from geometry_msgs.msg import Vector3Stamped
+    from sensor_msgs.msg import JointState
+
+    from amb_plant.nodes.plant_node import RELIABLE
+
+    summary = tmp_path / "summary.json"
+    plant = procs.node("plant", {**QUIET, "sim.duration": 0.05, "sim.window": 0.01, "exit_at_end": True,
+                                 "summary_path": str(summary)})
+    pub = client.node.create_publisher(Vector3Stamped, "amb/command", RELIABLE)
+    seen = []
+
+    def answer(msg):
+        k = len(seen)
+        seen.append(msg.header.stamp)
+        cmd = Vector3Stamped()
+        cmd.header.stamp = msg.header.stamp
+        cmd.vector.x = math.nan if k == 10 else 1000.0 if k == 20 else 0.0
+        pub.publish(cmd)
+        if k == 30:
+            pub.publish(cmd)    # answered twice: the second is late
+
+    client.node.create_subscription(JointState, "amb/sensor", answer, RELIABLE)
+    client.spin_until(lambda: plant.poll() is not None, 60.0, "the plant to finish")
+    s = read_json(summary)
+    assert s["end"] == "completed" and s["ticks"] == 500
+    assert s["rejected_commands"] == 1 and s["clamped_commands"] == 1 and s["late_commands"] == 1
+    assert s["missing_commands"] == 0
+
+
+def test_external_controller_example_closes_the_loop(procs, tmp_path):
+    import sys
+
+    summary = tmp_path / "summary.json"
+    plant = procs.node("plant", {**QUIET, "initial.x_r": 1e-4, "sim.duration": 0.3, "sim.window": 0.1,
+                                 "exit_at_end": True, "summary_path": str(summary)})
+    procs.start([sys.executable, "examples/external_controller.py"], "external")
+    assert wait_exit(plant, 60.0) == 0
+    s = read_json(summary)
+    assert s["end"] == "completed" and s["commands"] == s["ticks"] == 3000 and s["missing_commands"] == 0
+    # from 0.1 mm off centre its PD law brings the rotor back (uncontrolled, the bias stiffness would
+    # throw it into the auxiliary bearing: see the policy test)
+    assert s["contact_episodes"] == 0 and s["orbit_radius_m"] < 2e-6
+
+
+def test_unknown_and_out_of_range_parameters_stop_the_node_with_one_line(procs):
+    bad = procs.node("plant", {"rotor.mas": 20.0}, name="unknown")
+    assert wait_exit(bad, 30.0) == 2
+    assert "unknown parameter(s) rotor.mas" in log_of(bad)
+    bad = procs.node("plant", {"c_r": 9e-4}, name="range")
+    assert wait_exit(bad, 30.0) == 2
+    assert "c_r" in log_of(bad) and "c_m" in log_of(bad)
