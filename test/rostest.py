@@ -37,9 +37,10 @@ class Processes:
     def __init__(self, domain: int, tmp: Path):
         self.domain, self.tmp, self.procs = domain, tmp, []
 
-    def start(self, argv: list[str], name: str) -> subprocess.Popen:
+    def start(self, argv: list[str], name: str, env: dict | None = None, cwd: Path = ROOT) -> subprocess.Popen:
         log = open(self.tmp / f"{name}.log", "w")
-        p = subprocess.Popen(argv, env=ros_env(self.domain), stdout=log, stderr=subprocess.STDOUT, cwd=ROOT)
+        p = subprocess.Popen(argv, env={**ros_env(self.domain), **(env or {})}, stdout=log, stderr=subprocess.STDOUT,
+                             cwd=cwd)
         p.log_path = self.tmp / f"{name}.log"
         self.procs.append(p)
         return p
