@@ -13,7 +13,7 @@ import sys
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Vector3Stamped
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool
@@ -37,7 +37,7 @@ class ControllerNode(Node):
         super().__init__(I.CONTROLLER_NODE, **kwargs)
         self.params = NodeParameters(self, OWN)
         self.law = AMBController.from_config(self.params.config)
-        self.executor_ = SingleThreadedExecutor(context=self.context)
+        self.executor_ = EventsExecutor(context=self.context)
         self.executor_.add_node(self)
         self.pub_command = self.create_publisher(Vector3Stamped, I.COMMAND, RELIABLE)
         self.pub_sync = self.create_publisher(Vector3Stamped, I.SYNCHRONOUS, 10)

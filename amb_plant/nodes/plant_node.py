@@ -22,7 +22,8 @@ import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Vector3Stamped
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
+from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy, qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock
@@ -65,6 +66,8 @@ OWN = (
     NodeParam("summary_path", "", "", "write the run's JSON summary here at the end (empty = do not)"),
     NodeParam("diagnostics_period", 1.0, "s", "wall time between /diagnostics messages", lo=0.01, hi=3600.0),
 )
+# rclpy's EventsExecutor dispatches in C++ (about 25 % more round trips per second here than the
+# SingleThreadedExecutor, bench/bench_ros.py); it must always be spun with a timeout
 RELIABLE = QoSProfile(depth=1000, reliability=QoSReliabilityPolicy.RELIABLE)
 LATCHED = QoSProfile(depth=1, reliability=QoSReliabilityPolicy.RELIABLE, durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
 INTERNAL_CHUNK = 200  # ticks per compiled call in internal mode
@@ -77,7 +80,7 @@ class PlantNode(Node):
         super().__init__(I.PLANT_NODE, **kwargs)
         self.params = NodeParameters(self, OWN)
         self.mode = self.params.values["mode"]
-        self.executor_ = SingleThreadedExecutor(context=self.context)
+        self.executor_ = EventsExecutor(context=self.context)
         self.executor_.add_node(self)
         self.pub_clock = self.create_publisher(Clock, I.CLOCK, qos_profile_sensor_data)
         self.pub_sensor = self.create_publisher(JointState, I.SENSOR, RELIABLE)
@@ -308,9 +311,9 @@ class PlantNode(Node):
         self._stamp(msg, k)
         msg.position = [x, y, (omega * t) % (2.0 * math.pi)]
         msg.velocity = [math.nan, math.nan, float(omega)]
+        self.pub_sensor.publish(msg)     # first: the controller's answer is the critical path
         self.msg_clock.clock = msg.header.stamp
         self.pub_clock.publish(self.msg_clock)
-        self.pub_sensor.publish(msg)
 
     def publish_outputs(self, k: int, row: np.ndarray, peak: float, share: float) -> None:
         """amb/contact, and amb/state and amb/flash_temperature when due, for tick k."""

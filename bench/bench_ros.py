@@ -1,0 +1,133 @@
+"""Benchmark (not a test): lockstep ticks per second against the raw rclpy round-trip rate, and realtime
+mode's tick lateness at 10 kHz, measured in the same run on this machine.
+
+    python bench/bench_ros.py [--ticks 4000]
+
+Baseline: two processes exchange the plant's message types (sensor_msgs/JointState out,
+geometry_msgs/Vector3Stamped back, reliable), one message each way per round trip, both sides
+spinning the executor the nodes use (rclpy's EventsExecutor): the fastest a lockstep loop could go
+with rclpy here. The SingleThreadedExecutor's rate is printed for reference.
+DDS stays on loopback (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST) in a domain of its own.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+
+
+def executor(kind: str, context=None):
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.experimental import EventsExecutor
+
+    return (EventsExecutor if kind == "events" else SingleThreadedExecutor)(context=context)
+
+
+def echo(kind: str) -> None:
+    """The baseline's far side: answer every JointState with a Vector3Stamped carrying its stamp."""
+    import rclpy
+    from geometry_msgs.msg import Vector3Stamped
+    from sensor_msgs.msg import JointState
+
+    from amb_plant.nodes.plant_node import RELIABLE
+
+    rclpy.init(signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    node = rclpy.create_node("bench_echo")
+    pub = node.create_publisher(Vector3Stamped, "bench/command", RELIABLE)
+    out = Vector3Stamped()
+
+    def on_sample(msg):
+        out.header.stamp = msg.header.stamp
+        out.vector.x = msg.position[0]
+        pub.publish(out)
+
+    node.create_subscription(JointState, "bench/sensor", on_sample, RELIABLE)
+    ex = executor(kind)
+    ex.add_node(node)
+    try:
+        while rclpy.ok():
+            ex.spin_once(timeout_sec=0.1)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        rclpy.try_shutdown()
+
+
+def raw_round_trips(n: int, kind: str = "events") -> float:
+    """Round trips per second over n exchanges with the echo process, both on executor ``kind``."""
+    import rclpy
+    from geometry_msgs.msg import Vector3Stamped
+    from sensor_msgs.msg import JointState
+
+    from amb_plant.nodes.plant_node import RELIABLE
+
+    proc = subprocess.Popen([sys.executable, __file__, "--echo", kind], env=os.environ)
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    try:
+        node = rclpy.create_node("bench_client", context=ctx)
+        pub = node.create_publisher(JointState, "bench/sensor", RELIABLE)
+        got = []
+        sub = node.create_subscription(Vector3Stamped, "bench/command", lambda m: got.append(m.header.stamp.nanosec), RELIABLE)
+        ex = executor(kind, ctx)
+        ex.add_node(node)
+        while not (pub.get_subscription_count() and sub.get_publisher_count()):
+            ex.spin_once(timeout_sec=0.05)
+        msg = JointState(name=["rotor_x", "rotor_y", "rotor_spin"])
+        start = None
+        for k in range(n + 200):            # the first 200 warm up
+            if k == 200:
+                start = time.perf_counter()
+            msg.header.stamp.nanosec = k
+            msg.position = [1e-6 * k, 0.0, 0.0]
+            msg.velocity = [float("nan"), float("nan"), 1000.0]
+            pub.publish(msg)
+            while not got or got[-1] != k:
+                ex.spin_once(timeout_sec=1.0)
+        return n / (time.perf_counter() - start)
+    finally:
+        proc.send_signal(signal.SIGINT)
+        proc.wait(10)
+        ctx.try_shutdown()
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--ticks", type=int, default=4000, help="round trips and lockstep ticks to time")
+    ap.add_argument("--echo", choices=("events", "single"), help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    os.environ.setdefault("ROS_DOMAIN_ID", str(random.randint(1, 100)))
+    if args.echo:
+        echo(args.echo)
+        return
+    from amb_plant import Config
+    from amb_plant.nodes.experiment import run_experiment
+
+    seconds = args.ticks / 1e4
+    cfg = Config.load(None, [f"sim.duration={seconds}", f"sim.window={min(0.1, seconds)}"])
+    single = raw_round_trips(args.ticks, "single")
+    raw = raw_round_trips(args.ticks)
+    lock = run_experiment(cfg, "lockstep")
+    raw_after = raw_round_trips(args.ticks)     # bracket the lockstep run: the machine is noisy
+    base = 0.5 * (raw + raw_after)
+    print(f"raw rclpy round trips, EventsExecutor  {raw:6.0f} /s before, {raw_after:6.0f} /s after "
+          f"(JointState -> Vector3Stamped)")
+    print(f"raw rclpy round trips, SingleThreadedExecutor {single:6.0f} /s (reference)")
+    print(f"lockstep plant+controller {lock['ticks_per_s']:6.0f} ticks/s over {lock['ticks']} ticks")
+    print(f"ratio lockstep / raw      {lock['ticks_per_s'] / base:6.2f}   (target >= 0.8)")
+    rt = run_experiment(cfg, "realtime")
+    print(f"realtime at 10 kHz: {rt['ticks_per_s']:.0f} ticks/s, tick lateness p50 {rt['lateness_p50_s'] * 1e3:.1f} ms, "
+          f"p99 {rt['lateness_p99_s'] * 1e3:.1f} ms, late ticks (> 1 period) {100 * rt['late_share']:.1f} %, "
+          f"command age p50 {rt['command_age_p50_s'] * 1e3:.1f} ms")
+    internal = run_experiment(cfg, "internal")
+    print(f"internal (PID in the compiled loop, all topics published): {internal['ticks_per_s']:.0f} ticks/s")
+
+
+if __name__ == "__main__":
+    main()
