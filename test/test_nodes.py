@@ -140,3 +140,65 @@ def test_unknown_and_out_of_range_parameters_stop_the_node_with_one_line(procs):
     bad = procs.node("plant", {"c_r": 9e-4}, name="range")
     assert wait_exit(bad, 30.0) == 2
     assert "c_r" in log_of(bad) and "c_m" in log_of(bad)
+
+
+def test_internal_mode_experiment_equals_the_headless_core(domain, monkeypatch):
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
+    s = run_experiment(CASE, "internal")
+    expected = simulate(CASE).summary()
+    assert s["mode"] == "internal" and s["end"] == "completed"
+    for key in expected.keys() - WALL_ONLY:
+        assert s[key] == expected[key], key
+
+
+def test_realtime_mode_reports_lateness_and_command_age(procs, tmp_path):
+    summary = tmp_path / "summary.json"
+    plant = procs.node("plant", {**QUIET, "mode": "realtime", "sim.duration": 0.2, "sim.window": 0.1,
+                                 "exit_at_end": True, "summary_path": str(summary)})
+    procs.node("controller", QUIET)
+    assert wait_exit(plant, 60.0) == 0
+    s = read_json(summary)
+    assert s["mode"] == "realtime" and s["ticks"] == 2000 and s["commands"] > 0
+    assert 0.0 <= s["lateness_p50_s"] <= s["lateness_p99_s"] and 0.0 <= s["late_share"] <= 1.0
+    assert s["command_age_p50_s"] >= 0.0
+
+
+def test_sensor_noise_and_quantisation(procs, client):
+    """The sensor adds N(0, sigma) noise, then rounds to the quantum; the true state is untouched."""
+    import numpy as np
+    from sensor_msgs.msg import JointState
+
+    from amb_plant.nodes.plant_node import RELIABLE
+
+    sigma, q = 2e-6, 1e-7
+    procs.node("plant", {**QUIET, "mode": "internal", "sim.duration": 1000.0, "sensor_noise": sigma,
+                         "sensor_quantum": q, "sensor_offset_x": 5e-6})
+    xs, truth = [], []
+    client.node.create_subscription(JointState, "amb/sensor", lambda m: xs.append(m.position[0]), RELIABLE)
+    client.node.create_subscription(JointState, "amb/state", lambda m: truth.append(m.position[0]), RELIABLE)
+    client.spin_until(lambda: len(xs) >= 3000 and len(truth) >= 100, 60.0, "3000 sensor messages")
+    x = np.array(xs)
+    assert np.allclose(x / q, np.round(x / q), atol=1e-6)
+    assert np.std(x) == pytest.approx(sigma, rel=0.1)
+    assert np.mean(x) == pytest.approx(5e-6, abs=4 * sigma / np.sqrt(len(x)) + q)
+    # internal mode's compiled PID reads the true displacement: noise is on amb/sensor only, the rotor stays put
+    assert np.all(np.array(truth) == 0.0)
+
+
+def test_harmonic_compensation_switched_on_at_run_time(procs, client):
+    from geometry_msgs.msg import Vector3Stamped
+
+    procs.node("plant", {"sim.duration": 1000.0})
+    procs.node("controller", {})
+    harmonic, sync = [], []
+    client.node.create_subscription(Vector3Stamped, "amb/harmonic", harmonic.append, 10)
+    client.node.create_subscription(Vector3Stamped, "amb/synchronous", sync.append, 10)
+    client.spin_until(lambda: len(sync) >= 3, 60.0, "synchronous vector estimates")
+    assert all(h.vector.z == 0.0 for h in harmonic)
+    on = client.call(SetBool, "/controller/enable_harmonic", SetBool.Request(data=True))
+    assert on.success and "on" in on.message
+    client.spin_until(lambda: harmonic and harmonic[-1].vector.z == 1.0
+                      and math.hypot(harmonic[-1].vector.x, harmonic[-1].vector.y) > 0.0, 60.0, "harmonic voltage")
+    # the estimate is the rotating-frame orbit: in the rub it sits near the clearance circle
+    client.spin_until(lambda: math.hypot(sync[-1].vector.x, sync[-1].vector.y) > 0.9 * CASE["c_r"], 60.0,
+                      "the rub's synchronous vector")
