@@ -14,8 +14,13 @@ $(VENV)/.installed: requirements.txt constraints.txt setup.py
 	$(BIN)/python -m pip install -q --no-deps -e .
 	touch $@
 
+# DDS stays on this host unless the caller says otherwise
+export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
+
 demo: setup
 	mkdir -p out
+	$(BIN)/amb experiment --config config/case_study.yaml --set beta=135 --json > out/experiment_beta135.json
+	$(BIN)/amb experiment --config config/case_study.yaml --set beta=-135 --json > out/experiment_beta-135.json
 	$(BIN)/amb sim --config config/case_study.yaml --plot out/case_study.png --out out/case_study.npz
 	$(BIN)/amb sim --config config/case_study.yaml --set beta=-135 --plot out/case_study_beta-135.png
 	$(BIN)/amb flash --config config/case_study.yaml --set f_c=15000 --plot out/flash_15kN.png
@@ -26,6 +31,8 @@ test: setup
 
 bench: setup
 	$(BIN)/python bench/bench_kernel.py
+	$(BIN)/python bench/bench_ros.py
+	$(BIN)/python bench/bench_analyze.py
 
 clean:
 	rm -rf $(VENV) out build install log
