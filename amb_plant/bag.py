@@ -77,6 +77,18 @@ def bag_topic(name: str) -> str:
     return name if name.startswith("/") else "/" + name
 
 
+def cdr_length(data: bytes | memoryview, msgtype: str) -> int:
+    """Length [bytes] of the CDR message at the start of ``data``, padded to 4.
+
+    rclpy's ``serialize_message`` returns rmw's size estimate, which for some types (JointState with an
+    empty sequence of doubles last) is 4 bytes longer than the message; rosbags rejects more than 3
+    trailing bytes, so the writer cuts to this length."""
+    msgdef = TYPESTORE.get_msgdef(msgtype)
+    func = msgdef.deserialize_cdr_le if data[1] else msgdef.deserialize_cdr_be
+    _, pos = func(data[4:], 0, msgdef.cls, TYPESTORE)
+    return 4 + pos + (-pos) % 4
+
+
 def _one_line(exc: BaseException) -> str:
     return " ".join(str(exc).split()) or type(exc).__name__
 
@@ -106,6 +118,7 @@ class BagWriter:
         except Exception as exc:  # parent missing, permissions, ...
             raise BagError(f"bag {str(self.path)!r} cannot be created: {_one_line(exc)}") from None
         self._connections: dict[str, Any] = {}
+        self._lengths: dict[tuple[str, int], int] = {}
         self._closed = False
 
     def topic(self, name: str, msgtype: str | None = None, offered_qos: Qos | None = None) -> None:
@@ -130,7 +143,11 @@ class BagWriter:
         if conn is None:
             self.topic(name)
             conn = self._connections[name]
-        self._writer.write(conn, int(t_ns), data)
+        key = (name, len(data))
+        n = self._lengths.get(key)
+        if n is None:   # fixed-layout messages have one length: measured once per topic and size
+            n = self._lengths[key] = cdr_length(data, conn.msgtype)
+        self._writer.write(conn, int(t_ns), data[:n] if n < len(data) else data)
 
     def write_msg(self, name: str, t_ns: int, msg: Any) -> None:
         """Write a message object of the Jazzy typestore (serialized here)."""

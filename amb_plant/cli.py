@@ -102,7 +102,8 @@ def cmd_experiment(args) -> int:
     from .nodes.experiment import run_experiment
 
     cfg = _config(args)
-    summary = run_experiment(cfg, args.mode, progress=sys.stderr.isatty() and not args.json)
+    summary = run_experiment(cfg, args.mode, progress=sys.stderr.isatty() and not args.json, bag=args.bag,
+                             storage=args.storage, force=args.force)
     if args.json:
         print(json.dumps(summary))
     else:
@@ -147,6 +148,9 @@ def build_parser() -> argparse.ArgumentParser:
     _common(p)
     p.add_argument("--duration", type=float, help="logical time [s] (sets sim.duration)")
     p.add_argument("--mode", default="lockstep", help="lockstep (default), realtime or internal")
+    p.add_argument("--bag", type=Path, metavar="DIR", help="record every topic to this rosbag2 directory")
+    p.add_argument("--storage", default="mcap", help="bag storage: mcap (default) or sqlite3")
+    p.add_argument("--force", action="store_true", help="overwrite an existing bag")
     p.set_defaults(func=cmd_experiment)
     add_analyze_parser(sub)
     p = sub.add_parser("params", help="list every parameter, unit and allowed range")

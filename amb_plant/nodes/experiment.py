@@ -3,6 +3,11 @@
 The plant runs ``sim.duration`` of logical time from eq 8's initial conditions and applies the
 configured shock (shock.kind at shock.time), exactly as ``amb sim``; it writes its summary as JSON and
 exits. The controller is stopped by pid afterwards. Progress comes from the plant's /diagnostics.
+
+Recording (``bag``) is done by the plant node itself rather than by a recorder node: it writes each
+message it publishes or receives in the same step, stamped with logical time, so in lockstep the bag
+holds exactly one sensor and one command message per tick whatever the load (a separate subscriber can
+fall behind or drop), and no third process competes for this machine's two cores.
 """
 
 from __future__ import annotations
@@ -18,6 +23,7 @@ from pathlib import Path
 
 import yaml
 
+from ..bag import STORAGES, BagError
 from ..params import Config, ParameterError
 from .plant_node import MODES
 
@@ -48,24 +54,37 @@ def stop(proc: subprocess.Popen, sig: int = signal.SIGINT) -> int:
 
 
 def run_experiment(cfg: Config, mode: str = "lockstep", plant_params: dict | None = None,
-                   progress: bool = False, workdir: Path | None = None) -> dict:
+                   progress: bool = False, workdir: Path | None = None, bag: str | Path | None = None,
+                   storage: str = "mcap", force: bool = False) -> dict:
     """Run one experiment and return the plant's summary (``amb sim``'s keys, plus mode and ticks_per_s).
 
-    plant_params: extra plant node parameters (e.g. {"timeout_policy": "zero"}). ROS_DOMAIN_ID and
-    ROS_AUTOMATIC_DISCOVERY_RANGE are taken from the environment (range LOCALHOST unless set).
+    plant_params: extra plant node parameters (e.g. {"timeout_policy": "zero"}). bag: record every
+    topic there (rosbag2, ``storage`` mcap or sqlite3; an existing bag only with ``force``). ROS_DOMAIN_ID
+    and ROS_AUTOMATIC_DISCOVERY_RANGE are taken from the environment (range LOCALHOST unless set).
     """
     if mode not in MODES:
         raise ParameterError(f"--mode {mode!r} is not allowed: one of {', '.join(MODES)}")
+    recording = {}
+    if bag is not None:
+        bag = Path(bag).resolve()
+        if storage not in STORAGES:
+            raise ParameterError(f"--storage {storage!r} is not allowed: one of {', '.join(STORAGES)}")
+        if bag.exists() and not force:
+            raise BagError(f"bag {str(bag)!r} exists already: not overwriting it without --force")
+        if not bag.parent.is_dir():
+            raise BagError(f"bag {str(bag)!r}: directory {str(bag.parent)!r} does not exist")
+        recording = {"bag": str(bag), "bag_storage": storage, "bag_force": force}
     env = dict(os.environ)
     env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     with tempfile.TemporaryDirectory(prefix="amb_experiment_", dir=workdir) as tmp:
         tmp = Path(tmp)
         summary_path = tmp / "summary.json"
         own = {"mode": mode, "exit_at_end": True, "summary_path": str(summary_path), "diagnostics_period": 0.5,
-               **(plant_params or {})}
+               **recording, **(plant_params or {})}
         params = params_file(cfg, own, tmp / "params.yaml")
         logs = {n: open(tmp / f"{n}.log", "w+") for n in ("plant", "controller")}
         procs: dict[str, subprocess.Popen] = {}
+        previous = signal.signal(signal.SIGTERM, _interrupt)   # SIGTERM ends the run like Ctrl-C
         try:
             if mode != "internal":
                 procs["controller"] = subprocess.Popen(node_command("controller", params), env=env,
@@ -76,6 +95,7 @@ def run_experiment(cfg: Config, mode: str = "lockstep", plant_params: dict | Non
         except KeyboardInterrupt:
             print("amb: interrupted: stopping the plant (it writes what it has)", file=sys.stderr)
         finally:
+            signal.signal(signal.SIGTERM, previous)
             code = stop(procs["plant"]) if "plant" in procs else None
             if "controller" in procs:
                 stop(procs["controller"])
@@ -86,6 +106,10 @@ def run_experiment(cfg: Config, mode: str = "lockstep", plant_params: dict | Non
         for f in logs.values():
             f.close()
         return json.loads(summary_path.read_text())
+
+
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt
 
 
 def _follow(plant: subprocess.Popen, cfg: Config, progress: bool) -> None:

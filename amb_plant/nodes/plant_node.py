@@ -26,6 +26,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy, qos_profile_sensor_data
+from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState, Temperature
 from std_msgs.msg import String
@@ -35,6 +36,7 @@ from amb_controller.pid import STATE_SIZE, PIDGains
 
 from .. import interface as I
 from .. import kernel as K
+from ..bag import BagError, BagWriter
 from ..events import classify
 from ..params import ParameterError
 from ..plant import Plant
@@ -65,6 +67,10 @@ OWN = (
     NodeParam("exit_at_end", False, "", "exit after sim.duration instead of staying up, finished"),
     NodeParam("summary_path", "", "", "write the run's JSON summary here at the end (empty = do not)"),
     NodeParam("diagnostics_period", 1.0, "s", "wall time between /diagnostics messages", lo=0.01, hi=3600.0),
+    NodeParam("bag", "", "", "record every plant and controller topic to this rosbag2 directory (empty = do not); "
+              "after ~/reset the next run goes to <bag>_1, <bag>_2, ...", read_only=True),
+    NodeParam("bag_storage", "mcap", "", "rosbag2 storage of the recording", choices=("mcap", "sqlite3"), read_only=True),
+    NodeParam("bag_force", False, "", "overwrite an existing bag", read_only=True),
 )
 # rclpy's EventsExecutor dispatches in C++ (about 25 % more round trips per second here than the
 # SingleThreadedExecutor, bench/bench_ros.py); it must always be spun with a timeout
@@ -105,6 +111,15 @@ class PlantNode(Node):
         self.counts = dict.fromkeys(("commands", "late_commands", "missing_commands", "rejected_commands",
                                      "clamped_commands", "rejected_service_calls", "shocks"), 0)
         self._flash_key = None
+        self.bag = None
+        self.runs = 0
+        if self.params.values["bag"]:
+            # controller topics and /diagnostics reach the bag through subscriptions, as raw CDR
+            for msg_type, topic in ((Vector3Stamped, I.SYNCHRONOUS), (Vector3Stamped, I.HARMONIC),
+                                    (DiagnosticArray, I.DIAGNOSTICS)):
+                name = self.resolve_topic_name(topic)
+                self.create_subscription(msg_type, topic, lambda data, name=name: self._record(name, self._now_ns(), data),
+                                         100, raw=True)
         self.start_run()
 
     # ---------------------------------------------------------------- run set-up
@@ -139,7 +154,10 @@ class PlantNode(Node):
             self.flash_table, self._flash_key = MaxRiseTable(cfg), key
         elif not (cfg["Omega"] or cfg["flash.omega_c"]):
             self.flash_table = None
-        self.pub_config.publish(String(data=json.dumps(dict(cfg.items()))))
+        self._open_bag()
+        config = String(data=json.dumps(dict(cfg.items())))
+        self.pub_config.publish(config)
+        self._record_msg(self.pub_config, 0, config)
         self.get_logger().info(f"{self.mode} run: {self.n} ticks at {self.rate:g} Hz ({cfg['sim.duration']:g} s)"
                                + (", paused" if self.paused else ""))
 
@@ -288,6 +306,37 @@ class PlantNode(Node):
             self.publish_outputs(k + j, row, float(window[:, K.R_FPEAK].max()), float(window[:, K.R_CONTACT].mean()))
         self.executor_.spin_once(timeout_sec=0.0)
 
+    # ---------------------------------------------------------------- recording
+    def _open_bag(self) -> None:
+        """One bag per run: the plant writes what it publishes and receives, stamped with logical time."""
+        v = self.params.values
+        if not v["bag"]:
+            return
+        if self.bag is not None:
+            self.bag.close()
+            self.bag = None
+        path = v["bag"] if self.runs == 0 else f"{v['bag']}_{self.runs}"
+        self.runs += 1
+        self.bag = BagWriter(path, v["bag_storage"], force=v["bag_force"])
+        for endpoint, key in ((self.pub_sensor, I.SENSOR), (self.sub_command, I.COMMAND),
+                              (self.pub_contact, I.CONTACT), (self.pub_state, I.STATE), (self.pub_flash, I.FLASH),
+                              (self.pub_config, I.CONFIG), (self.pub_clock, I.CLOCK)):
+            self.bag.topic(endpoint.topic_name, I.TYPES[key])
+        for key in (I.SYNCHRONOUS, I.HARMONIC, I.DIAGNOSTICS):
+            self.bag.topic(self.resolve_topic_name(key), I.TYPES[key])
+        self.get_logger().info(f"recording to {path} ({v['bag_storage']})")
+
+    def _now_ns(self) -> int:
+        return I.stamp_ns(self.plant.tick, self.rate)
+
+    def _record(self, topic: str, t_ns: int, data: bytes) -> None:
+        if self.bag is not None:
+            self.bag.write(topic, t_ns, data)
+
+    def _record_msg(self, endpoint, t_ns: int, msg) -> None:
+        if self.bag is not None:
+            self.bag.write(endpoint.topic_name, t_ns, serialize_message(msg))
+
     # ---------------------------------------------------------------- publishing
     def _stamp(self, msg, k: int) -> None:
         ns = I.stamp_ns(k, self.rate)
@@ -314,6 +363,10 @@ class PlantNode(Node):
         self.pub_sensor.publish(msg)     # first: the controller's answer is the critical path
         self.msg_clock.clock = msg.header.stamp
         self.pub_clock.publish(self.msg_clock)
+        if self.bag is not None:
+            ns = I.stamp_ns(k, self.rate)
+            self._record_msg(self.pub_sensor, ns, msg)
+            self._record_msg(self.pub_clock, ns, self.msg_clock)
 
     def publish_outputs(self, k: int, row: np.ndarray, peak: float, share: float) -> None:
         """amb/contact, and amb/state and amb/flash_temperature when due, for tick k."""
@@ -321,6 +374,8 @@ class PlantNode(Node):
         self._stamp(c, k)
         c.vector.x, c.vector.y, c.vector.z = float(row[K.R_FC]), float(peak), float(share)
         self.pub_contact.publish(c)
+        ns = I.stamp_ns(k, self.rate)
+        self._record_msg(self.pub_contact, ns, c)
         v = self.params.values
         if k % v["state_decimation"] == 0:
             s = self.msg_state
@@ -328,15 +383,19 @@ class PlantNode(Node):
             s.position = [float(row[K.R_XR]), float(row[K.R_YR]), float(row[K.R_XB]), float(row[K.R_YB])]
             s.velocity = [float(row[K.R_VXR]), float(row[K.R_VYR]), float(row[K.R_VXB]), float(row[K.R_VYB])]
             self.pub_state.publish(s)
+            self._record_msg(self.pub_state, ns, s)
         if share > 0.0 and self.flash_table is not None and k % v["flash_decimation"] == 0:
             t = Temperature(temperature=v["flash_ambient"] + self.flash_table(float(row[K.R_FC])), variance=0.0)
             t.header = c.header
             self.pub_flash.publish(t)
+            self._record_msg(self.pub_flash, ns, t)
 
     # ---------------------------------------------------------------- commands
     def _on_command(self, msg: Vector3Stamped) -> None:
         self.counts["commands"] += 1
-        k = I.tick_of(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec, self.rate)
+        ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        self._record_msg(self.sub_command, ns, msg)    # as received, bad ones included
+        k = I.tick_of(ns, self.rate)
         vx, vy = msg.vector.x, msg.vector.y
         now = self.plant.tick
         if not (math.isfinite(vx) and math.isfinite(vy)) or k > now or k < 0:
@@ -459,6 +518,10 @@ class PlantNode(Node):
                                + ", ".join(f"{k} {summary[k]:.6g}" for k in ("peak_contact_force_N",
                                            "steady_contact_force_N", "ticks_per_s") if k in summary))
         self.publish_diagnostics()
+        if self.bag is not None:
+            self.bag.close()
+            self.get_logger().info(f"bag {self.bag.path} closed")
+            self.bag = None
 
     def publish_diagnostics(self) -> None:
         c = self.counts
@@ -498,7 +561,7 @@ def run_node(node_class, args: list[str] | None = None) -> int:
     try:
         node = node_class()
         node.run()
-    except ParameterError as exc:
+    except (ParameterError, BagError) as exc:
         print(f"amb: error: {exc}", file=sys.stderr)
         return 2
     except (KeyboardInterrupt, ExternalShutdownException):

@@ -1,0 +1,126 @@
+"""Recorded experiments over ROS 2: one sensor and one command per tick, analysis = headless core,
+the same bag from MCAP and sqlite3, a deterministic lockstep, and SIGTERM leaving a complete bag."""
+
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from amb_plant import Config, simulate
+from amb_plant.analysis import analyze, analyze_bag
+from amb_plant.bag import BagReader
+from amb_plant.nodes.experiment import run_experiment
+from rostest import ROOT, ros_env
+
+CASE = Config.load("config/case_study.yaml", ["sim.duration=0.3", "sim.window=0.1"])
+TICKS = 3000
+WALL_ONLY = {"wall_time_s", "realtime_factor"}
+
+
+@pytest.fixture(scope="module")
+def bags(tmp_path_factory):
+    """The case study recorded twice in MCAP and once in sqlite3, each in its own DDS domain."""
+    from rostest import new_domain
+
+    out = tmp_path_factory.mktemp("bags")
+    summaries = {}
+    with pytest.MonkeyPatch.context() as mp:
+        for name, storage in (("mcap", "mcap"), ("mcap_again", "mcap"), ("sqlite3", "sqlite3")):
+            mp.setenv("ROS_DOMAIN_ID", str(new_domain()))
+            summaries[name] = run_experiment(CASE, "lockstep", bag=out / name, storage=storage)
+    return out, summaries
+
+
+def counts(path) -> dict:
+    with BagReader(path) as bag:
+        return {name: info.count for name, info in bag.topics.items()}
+
+
+def test_lockstep_bag_holds_one_sensor_and_one_command_per_tick(bags):
+    out, summaries = bags
+    n = counts(out / "mcap")
+    assert n["/amb/sensor"] == n["/amb/command"] == n["/amb/contact"] == n["/amb/state"] == n["/clock"] == TICKS
+    assert n["/amb/config"] == 1 and n["/amb/synchronous"] > 0 and n["/amb/flash_temperature"] > 0
+    assert summaries["mcap"]["commands"] == TICKS
+
+
+def test_analysed_bag_equals_the_headless_core(bags):
+    out, _ = bags
+    expected = simulate(CASE).summary()
+    got = analyze_bag(out / "mcap").summary()
+    for key in expected.keys() - WALL_ONLY:
+        if isinstance(expected[key], float):
+            assert got[key] == pytest.approx(expected[key], rel=1e-12, abs=1e-15), key
+        else:
+            assert got[key] == expected[key], key
+
+
+def test_mcap_and_sqlite3_recordings_give_the_same_summary(bags):
+    out, _ = bags
+    a, b = analyze_bag(out / "mcap").summary(), analyze_bag(out / "sqlite3").summary()
+    assert {k: v for k, v in a.items() if k not in WALL_ONLY} == {k: v for k, v in b.items() if k not in WALL_ONLY}
+
+
+def _content(m) -> tuple:
+    """A message's fields (rclpy leaves CDR alignment padding uninitialised, so bytes may differ)."""
+    msg = m.msg
+    stamp = (msg.header.stamp.sec, msg.header.stamp.nanosec)
+    if hasattr(msg, "vector"):
+        return m.topic, m.log_time_ns, stamp, (msg.vector.x, msg.vector.y, msg.vector.z)
+    return m.topic, m.log_time_ns, stamp, tuple(msg.name), tuple(msg.position), tuple(msg.velocity)
+
+
+def test_lockstep_runs_are_identical_message_for_message(bags):
+    out, _ = bags
+    topics = ["/amb/command", "/amb/contact", "/amb/state"]   # sensor velocity holds nan (nan != nan)
+    with BagReader(out / "mcap") as one, BagReader(out / "mcap_again") as two:
+        first = [_content(m) for m in one.messages(topics)]
+        second = [_content(m) for m in two.messages(topics)]
+        sensors = [[tuple(m.msg.position) for m in bag.messages(["/amb/sensor"])] for bag in (one, two)]
+    assert len(first) == 3 * TICKS and first == second
+    assert len(sensors[0]) == TICKS and sensors[0] == sensors[1]
+
+
+def test_analysis_figures_are_pngs_of_the_expected_size(bags, tmp_path):
+    from matplotlib.image import imread
+
+    out, _ = bags
+    result = analyze([out / "mcap", out / "sqlite3"], tmp_path)
+    figures = sorted(tmp_path.glob("*.png"))
+    assert {p.name for p in figures} >= {"mcap.png", "sqlite3.png", "fig4_contact_force.png", "fig5_flash.png"}
+    dpi = 110   # plots.save; figure sizes [in] from plots.py
+    expected = {"mcap.png": (15, 4.8), "sqlite3.png": (15, 4.8), "fig4_contact_force.png": (10, 4.5),
+                "fig5_flash.png": (7, 4.5)}
+    for png in figures:
+        h, w = imread(png).shape[:2]
+        width, height = expected[png.name]
+        assert png.stat().st_size > 10_000 and (w, h) == (round(width * dpi), round(height * dpi)), png.name
+    assert "fig4_contact_force.png" in (tmp_path / "report.md").read_text()
+    assert len(result["bags"]) == 2
+
+
+def test_sigterm_during_an_experiment_leaves_a_complete_bag(domain, tmp_path):
+    bag = tmp_path / "cut"
+    env = ros_env(domain)
+    runner = subprocess.Popen([sys.executable, "-m", "amb_plant.cli", "experiment", "--duration", "60",
+                               "--bag", str(bag), "--json"], cwd=ROOT, env=env,
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        end = time.time() + 60
+        while not list(bag.glob("*.mcap")) or time.time() < end - 55:
+            assert runner.poll() is None and time.time() < end, runner.stderr.read() if runner.poll() is not None else "slow"
+            time.sleep(0.2)
+        time.sleep(1.0)
+        runner.send_signal(signal.SIGTERM)
+        stdout, stderr = runner.communicate(timeout=60)
+    finally:
+        if runner.poll() is None:
+            runner.kill()
+            runner.wait()
+    assert runner.returncode == 130, stderr
+    n = counts(bag)
+    assert n["/amb/contact"] == n["/amb/state"] > 100
+    assert n["/amb/contact"] - 1 <= n["/amb/command"] <= n["/amb/contact"] + 1
+    assert analyze_bag(bag).summary()["ticks"] == n["/amb/contact"]
