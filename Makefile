@@ -17,13 +17,16 @@ $(VENV)/.installed: requirements.txt constraints.txt setup.py
 # DDS stays on this host unless the caller says otherwise
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 
+# the paper's case study over ROS 2, end to end: each case recorded to a bag, then analysed into out/
+CASES := beta-135:beta=-135 beta135:beta=135 k_b3e8:k_b=3e8 c_b2e4:c_b=2e4
+
 demo: setup
-	mkdir -p out
-	$(BIN)/amb experiment --config config/case_study.yaml --set beta=135 --json > out/experiment_beta135.json
-	$(BIN)/amb experiment --config config/case_study.yaml --set beta=-135 --json > out/experiment_beta-135.json
-	$(BIN)/amb sim --config config/case_study.yaml --plot out/case_study.png --out out/case_study.npz
-	$(BIN)/amb sim --config config/case_study.yaml --set beta=-135 --plot out/case_study_beta-135.png
-	$(BIN)/amb flash --config config/case_study.yaml --set f_c=15000 --plot out/flash_15kN.png
+	mkdir -p out/bags
+	for case in $(CASES); do \
+	  $(BIN)/amb experiment --config config/case_study.yaml --set $${case#*:} --bag out/bags/$${case%%:*} --force \
+	    --json > out/experiment_$${case%%:*}.json || exit 1; \
+	done
+	$(BIN)/amb analyze $(foreach c,$(CASES),out/bags/$(firstword $(subst :, ,$(c)))) --out out
 	$(BIN)/amb sweep --config config/case_study.yaml --out out/sweep
 
 test: setup
