@@ -41,34 +41,17 @@ class SimResult:
 
     def end_window(self) -> np.ndarray:
         """Mask of the ticks in the last ``sim.window`` seconds."""
-        t = self["t"]
-        return t >= t[-1] - self.cfg["sim.window"] + 0.5 / self.cfg["sim.rate_hz"]
+        return end_window_mask(self["t"], self.cfg)
 
     def outcome(self) -> str:
-        w = self.end_window()
-        return classify(self["contact"][w], self["x_r"][w] - self["x_b"][w], self["y_r"][w] - self["y_b"][w],
-                        1.0 / self.cfg["sim.rate_hz"], self.cfg["Omega"])
+        return window_outcome(self.rec[self.end_window()], self.cfg)
 
     def summary(self) -> dict:
         """The run's figures of merit (SI units in the key names)."""
-        w = self.end_window()
-        sv = synchronous_vector(self["t"][w], self["x_r"][w], self["y_r"][w], self.cfg["Omega"], self.cfg["phi"])
-        wall = self.wall_time_s
-        return {
-            "peak_contact_force_N": float(np.max(self["f_peak"])),
-            "steady_contact_force_N": float(np.mean(self["f_c"][w])),
-            "contact_episodes": self.episode_count,
-            "in_contact_at_end": self.in_contact_at_end,
-            "outcome": self.outcome(),
-            "phase_lag_deg": sv.phase_lag_deg,
-            "orbit_radius_m": float(np.mean(np.hypot(self["x_r"][w], self["y_r"][w]))),
-            "sync_amplitude_m": sv.amplitude,
-            "max_displacement_m": float(np.max(np.hypot(self["x_r"], self["y_r"]))),
-            "ticks": self.ticks,
-            "sim_time_s": self.sim_time_s,
-            "wall_time_s": wall,
-            "realtime_factor": self.sim_time_s / wall if wall > 0 else math.inf,
-        }
+        return summarize(self.cfg, self.rec[self.end_window()], peak=float(np.max(self["f_peak"])),
+                         max_displacement=float(np.max(np.hypot(self["x_r"], self["y_r"]))), ticks=self.ticks,
+                         episode_count=self.episode_count, in_contact_at_end=self.in_contact_at_end,
+                         wall_time_s=self.wall_time_s)
 
     def episode_list(self) -> list[dict]:
         return episodes_as_dicts(self.episodes)
@@ -92,3 +75,84 @@ class SimResult:
             np.savez_compressed(path, episodes=self.episodes, **{n: self[n] for n in K.REC_COLUMNS})
         else:
             raise ValueError(f"--out {str(path)!r}: allowed suffixes .npz, .csv")
+
+
+def end_window_mask(t: np.ndarray, cfg: Config) -> np.ndarray:
+    """Mask of the times t [s] in the last ``sim.window`` seconds before the last one."""
+    return t >= t[-1] - cfg["sim.window"] + 0.5 / cfg["sim.rate_hz"]
+
+
+def window_outcome(rows: np.ndarray, cfg: Config) -> str:
+    """events.classify over record rows (columns kernel.REC_COLUMNS)."""
+    return classify(rows[:, K.R_CONTACT], rows[:, K.R_XR] - rows[:, K.R_XB], rows[:, K.R_YR] - rows[:, K.R_YB],
+                    1.0 / cfg["sim.rate_hz"], cfg["Omega"])
+
+
+def summarize(cfg: Config, window: np.ndarray, *, peak: float, max_displacement: float, ticks: int,
+              episode_count: int, in_contact_at_end: bool, wall_time_s: float) -> dict:
+    """``amb sim``'s summary from the end-window record rows and the run-wide values."""
+    t, x, y = window[:, K.R_T], window[:, K.R_XR], window[:, K.R_YR]
+    sv = synchronous_vector(t, x, y, cfg["Omega"], cfg["phi"])
+    sim_time = ticks / cfg["sim.rate_hz"]
+    return {
+        "peak_contact_force_N": peak,
+        "steady_contact_force_N": float(np.mean(window[:, K.R_FC])),
+        "contact_episodes": episode_count,
+        "in_contact_at_end": in_contact_at_end,
+        "outcome": window_outcome(window, cfg),
+        "phase_lag_deg": sv.phase_lag_deg,
+        "orbit_radius_m": float(np.mean(np.hypot(x, y))),
+        "sync_amplitude_m": sv.amplitude,
+        "max_displacement_m": max_displacement,
+        "ticks": ticks,
+        "sim_time_s": sim_time,
+        "wall_time_s": wall_time_s,
+        "realtime_factor": sim_time / wall_time_s if wall_time_s > 0 else math.inf,
+    }
+
+
+class RunningRecord:
+    """The last ``sim.window`` of record rows and the run-wide peak force and displacement: a run's
+    summary in memory that does not grow with its length (what the plant node keeps).
+
+    Row k lives at ``rows[k % len(rows)]``; fill it (kernel.record_sample, then the tick's results) and
+    ``commit(k)``, or give whole chunks to ``commit_rows``."""
+
+    def __init__(self, cfg: Config):
+        self.cfg = cfg
+        self.rows = np.full((int(math.ceil(cfg["sim.window"] * cfg["sim.rate_hz"])) + 2, len(K.REC_COLUMNS)), np.nan)
+        self.ticks = 0
+        self.peak = 0.0
+        self.max_displacement = 0.0
+
+    def row(self, k: int) -> np.ndarray:
+        return self.rows[k % len(self.rows)]
+
+    def commit(self, k: int) -> None:
+        row = self.rows[k % len(self.rows)]
+        self.ticks = k + 1
+        if row[K.R_FPEAK] > self.peak:
+            self.peak = float(row[K.R_FPEAK])
+        r = math.hypot(row[K.R_XR], row[K.R_YR])
+        if r > self.max_displacement:
+            self.max_displacement = r
+
+    def commit_rows(self, k0: int, rows: np.ndarray) -> None:
+        """Rows k0 ... k0 + len(rows) - 1, computed elsewhere (the compiled loop)."""
+        n = len(self.rows)
+        for j in range(max(0, len(rows) - n), len(rows)):
+            self.rows[(k0 + j) % n] = rows[j]
+        self.ticks = k0 + len(rows)
+        self.peak = max(self.peak, float(np.max(rows[:, K.R_FPEAK])))
+        self.max_displacement = max(self.max_displacement, float(np.max(np.hypot(rows[:, K.R_XR], rows[:, K.R_YR]))))
+
+    def last(self, ticks: int) -> np.ndarray:
+        """The last ``ticks`` committed rows (at most the ring's length), oldest first."""
+        m = min(ticks, self.ticks, len(self.rows))
+        return self.rows[np.arange(self.ticks - m, self.ticks) % len(self.rows)]
+
+    def summary(self, episode_count: int, in_contact_at_end: bool, wall_time_s: float) -> dict:
+        rows = self.last(len(self.rows))
+        window = rows[end_window_mask(rows[:, K.R_T], self.cfg)]
+        return summarize(self.cfg, window, peak=self.peak, max_displacement=self.max_displacement, ticks=self.ticks,
+                         episode_count=episode_count, in_contact_at_end=in_contact_at_end, wall_time_s=wall_time_s)

@@ -116,3 +116,20 @@ def test_plant_reports_contact_state_and_applies_configured_shocks():
     assert plant.in_contact == (plant.contact_force > 0.0)
     assert plant.peak_force == pytest.approx(np.max(table[:, 2]), rel=1e-12)
     assert "no shock" in Plant(Config()).apply_shock()
+
+
+def test_running_record_summary_equals_the_full_record():
+    """The plant node keeps only the last sim.window of rows: its summary is the full record's."""
+    from amb_plant.results import RunningRecord
+
+    cfg = Config.load("config/case_study.yaml", ["sim.duration=0.25", "sim.window=0.05"])
+    res = simulate(cfg)
+    one, chunks = RunningRecord(cfg), RunningRecord(cfg)
+    for k, row in enumerate(res.rec):
+        one.row(k)[:] = row
+        one.commit(k)
+    for k0 in range(0, res.ticks, 700):
+        chunks.commit_rows(k0, res.rec[k0:k0 + 700])
+    assert len(one.rows) == 502 < res.ticks
+    args = (res.episode_count, res.in_contact_at_end, res.wall_time_s)
+    assert one.summary(*args) == chunks.summary(*args) == res.summary()

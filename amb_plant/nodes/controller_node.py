@@ -23,7 +23,7 @@ from amb_controller import AMBController
 from .. import interface as I
 from ..frames import phase_lag_deg
 from .parameters import NodeParam, NodeParameters
-from .plant_node import RELIABLE, run_node
+from .plant_node import RELIABLE, run_node, running
 
 OWN = (
     NodeParam("diagnostics_period", 1.0, "s", "wall time between /diagnostics messages", lo=0.01, hi=3600.0),
@@ -52,7 +52,7 @@ class ControllerNode(Node):
         self.create_timer(self.params.values["diagnostics_period"], self.publish_diagnostics)
 
     def run(self) -> None:
-        while rclpy.ok():
+        while running():
             self.executor_.spin_once(timeout_sec=0.1)
 
     def finish(self, reason: str) -> None:

@@ -16,6 +16,7 @@ import json
 import math
 import signal
 import sys
+import threading
 import time
 
 import numpy as np
@@ -37,10 +38,10 @@ from amb_controller.pid import STATE_SIZE, PIDGains
 from .. import interface as I
 from .. import kernel as K
 from ..bag import BagError, BagWriter
-from ..events import classify
+from ..events import episodes_as_dicts
 from ..params import ParameterError
 from ..plant import Plant
-from ..results import SimResult
+from ..results import RunningRecord, window_outcome
 from ..simulator import schedule_shock
 from ..thermal import MaxRiseTable
 from .parameters import NodeParam, NodeParameters
@@ -77,6 +78,15 @@ OWN = (
 RELIABLE = QoSProfile(depth=1000, reliability=QoSReliabilityPolicy.RELIABLE)
 LATCHED = QoSProfile(depth=1, reliability=QoSReliabilityPolicy.RELIABLE, durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
 INTERNAL_CHUNK = 200  # ticks per compiled call in internal mode
+TIMING_TICKS = 2**20  # realtime mode: lateness and command age statistics over the last this many ticks
+WAIT_SLICE = 0.1      # s: longest single spin, so that a stop request is seen promptly
+# Set by SIGINT / SIGTERM (run_node). A KeyboardInterrupt cannot be relied on: raised inside a callback
+# that the EventsExecutor dispatches, it is swallowed there. Loops check the flag and the run ends cleanly.
+STOP = threading.Event()
+
+
+def running() -> bool:
+    return rclpy.ok() and not STOP.is_set()
 
 
 class PlantNode(Node):
@@ -129,7 +139,7 @@ class PlantNode(Node):
         self.plant = Plant(cfg)
         self.n = int(round(cfg["sim.duration"] * cfg["sim.rate_hz"]))
         self.rate = cfg["sim.rate_hz"]
-        self.rec = np.full((self.n, len(K.REC_COLUMNS)), np.nan)
+        self.record = RunningRecord(cfg)   # the last sim.window of rows: memory does not grow with the run
         self.kick_tick, self.kick = schedule_shock(cfg, self.plant)
         self.delay = cfg["controller.delay_samples"]
         self.pending = (0.0, 0.0)       # lockstep, delay 1: the answer to the previous sample
@@ -141,8 +151,11 @@ class PlantNode(Node):
         self.end_reason = ""
         self.queued_shock = None
         self.reset_requested = False
-        self.lateness = np.zeros(self.n) if self.mode == "realtime" else None
-        self.command_age = np.full(self.n, np.nan) if self.mode == "realtime" else None
+        if self.mode == "realtime":     # timing of the last TIMING_TICKS ticks
+            self.lateness = np.full(min(self.n, TIMING_TICKS), np.nan)
+            self.command_age = np.full(min(self.n, TIMING_TICKS), np.nan)
+        if self.mode == "internal":
+            self.chunk = np.full((INTERNAL_CHUNK * self.params.values["publish_decimation"], len(K.REC_COLUMNS)), np.nan)
         self.wall = 0.0
         self.rng = np.random.default_rng(self.params.values["sensor_seed"])
         if self.mode == "internal":
@@ -168,7 +181,7 @@ class PlantNode(Node):
             self._wait_for_controller()
         next_diag = time.perf_counter()
         started = None
-        while rclpy.ok():
+        while running():
             if self.reset_requested:
                 self.start_run()
                 started = None
@@ -178,9 +191,9 @@ class PlantNode(Node):
                 spin(timeout_sec=0.05)
                 started = None
             else:
-                if started is None:
-                    started, tick0 = time.perf_counter() - self.wall, self.plant.tick
-                    self.rt_origin = (time.perf_counter(), tick0)
+                if started is None:     # (re)started: wall time goes on from where it was, realtime re-paces
+                    started = time.perf_counter() - self.wall
+                    self.rt_origin = (time.perf_counter(), self.plant.tick)
                 if self.mode == "internal":
                     self._internal_chunk()
                 elif self.mode == "lockstep":
@@ -198,7 +211,7 @@ class PlantNode(Node):
     def _wait_for_controller(self) -> None:
         """Lockstep starts once a controller reads amb/sensor and writes amb/command (both matched)."""
         t0 = last_note = time.perf_counter()
-        while rclpy.ok() and not (self.pub_sensor.get_subscription_count() and self.sub_command.get_publisher_count()):
+        while running() and not (self.pub_sensor.get_subscription_count() and self.sub_command.get_publisher_count()):
             self.executor_.spin_once(timeout_sec=0.05)
             if time.perf_counter() - last_note > 5.0:
                 last_note = time.perf_counter()
@@ -213,7 +226,7 @@ class PlantNode(Node):
             self.plant.state[K.VYR] += self.kick[1]
         if self.queued_shock is not None:
             self._apply_shock(self.queued_shock)
-        row = self.rec[k]
+        row = self.record.row(k)
         K.record_sample(row, self.plant.t, self.plant.state, self.plant.p)
         self.publish_sample()
         return row
@@ -222,6 +235,7 @@ class PlantNode(Node):
         self.plant.step(*command)
         row[K.R_FPEAK], row[K.R_CONTACT] = self.plant.last_peak, self.plant.last_contact_share
         row[K.R_VCX], row[K.R_VCY] = self.plant.applied
+        self.record.commit(self.plant.tick - 1)
         self.publish_outputs(self.plant.tick - 1, row, row[K.R_FPEAK], row[K.R_CONTACT])
 
     def _lockstep_tick(self) -> None:
@@ -238,7 +252,7 @@ class PlantNode(Node):
                 self._end_tick(row, answer)
 
     def _await(self, k: int) -> tuple[float, float] | None:
-        """The command answering sample k, or the timeout policy's (None: the run stops). Once a command
+        """The command answering sample k, or the timeout policy's (None: the run stops or is stopped). Once a command
         has gone missing, the plant runs on without waiting until the controller answers in time again."""
         answer = self.answers.pop(k, None)
         if answer is None and self.controller_lost:
@@ -246,14 +260,14 @@ class PlantNode(Node):
             answer = self.answers.pop(k, None)
         elif answer is None:
             deadline = time.perf_counter() + self.params.values["command_timeout"]
-            while answer is None and rclpy.ok():
+            while answer is None and running():
                 remaining = deadline - time.perf_counter()
                 if remaining <= 0.0:
                     break
-                self.executor_.spin_once(timeout_sec=remaining)
+                self.executor_.spin_once(timeout_sec=min(remaining, WAIT_SLICE))
                 answer = self.answers.pop(k, None)
         if answer is None:
-            return self._missing(k)
+            return None if STOP.is_set() else self._missing(k)
         if self.controller_lost:
             self.controller_lost = False
             self.get_logger().info(f"controller answering again at tick {k}")
@@ -279,14 +293,14 @@ class PlantNode(Node):
         while now < due:
             self.executor_.spin_once(timeout_sec=due - now)
             now = time.perf_counter()
-        self.lateness[k] = now - due
+        self.lateness[k % len(self.lateness)] = now - due
         row = self._begin_tick()
         self.executor_.spin_once(timeout_sec=0.0)
         if self.latest is None:
             command = (0.0, 0.0)
         else:
             tick, vx, vy = self.latest
-            self.command_age[k] = (k - tick) / self.rate
+            self.command_age[k % len(self.command_age)] = (k - tick) / self.rate
             command = (vx, vy)
         self._end_tick(row, command)
 
@@ -294,11 +308,12 @@ class PlantNode(Node):
         k = self.plant.tick
         if self.queued_shock is not None:
             self._apply_shock(self.queued_shock)
-        m = min(INTERNAL_CHUNK * self.params.values["publish_decimation"], self.n - k)
-        rows = self.rec[k:k + m]
+        m = min(len(self.chunk), self.n - k)
+        rows = self.chunk[:m]
         K.run_pid(self.plant.state, self.plant.p, self.gains, self.pid_x, self.pid_y, self.delay, k, m,
                   self.kick_tick, self.kick[0], self.kick[1], self.plant.monitor, self.plant.episodes, rows)
         self.plant.tick = k + m
+        self.record.commit_rows(k, rows)
         dec = self.params.values["publish_decimation"]
         for j in range(0, m, dec):
             row, window = rows[j], rows[j:j + dec]
@@ -465,9 +480,7 @@ class PlantNode(Node):
         window = int(round(self.cfg["sim.window"] * self.rate))
         k = p.tick
         if k >= window:
-            w = self.rec[k - window:k]
-            outcome = classify(w[:, K.R_CONTACT], w[:, K.R_XR] - w[:, K.R_XB], w[:, K.R_YR] - w[:, K.R_YB],
-                               1.0 / self.rate, self.cfg["Omega"])
+            outcome = window_outcome(self.record.last(window), self.cfg)
         else:
             outcome = "undetermined"
         return {
@@ -481,23 +494,18 @@ class PlantNode(Node):
             "tick": k,
         }
 
-    def result(self) -> SimResult:
-        p = self.plant
-        return SimResult(self.cfg, self.rec[:p.tick], p.episode_table(), p.episode_count, p.in_contact, self.wall)
-
     def summary(self) -> dict:
         """``amb sim``'s summary of the run so far, plus mode, ticks_per_s and the command counts."""
         out = {"mode": self.mode, "end": self.end_reason or "running"}
-        if self.plant.tick:
-            res = self.result()
-            out.update(res.summary())
-            out["episodes"] = res.episode_list()
+        p = self.plant
+        if p.tick:
+            out.update(self.record.summary(p.episode_count, p.in_contact, self.wall))
+            out["episodes"] = episodes_as_dicts(p.episode_table())
         out["ticks_per_s"] = self.plant.tick / self.wall if self.wall > 0 else 0.0
         out.update(self.counts)
         if self.mode == "realtime" and self.plant.tick:
-            late = self.lateness[:self.plant.tick]
-            age = self.command_age[:self.plant.tick]
-            age = age[np.isfinite(age)]
+            late = self.lateness[np.isfinite(self.lateness)]
+            age = self.command_age[np.isfinite(self.command_age)]
             out.update({"lateness_p50_s": float(np.percentile(late, 50)), "lateness_p99_s": float(np.percentile(late, 99)),
                         "late_share": float(np.mean(late > 1.0 / self.rate)),
                         "command_age_p50_s": float(np.percentile(age, 50)) if len(age) else None,
@@ -552,10 +560,8 @@ def _shock_text(cfg) -> str:
 
 def run_node(node_class, args: list[str] | None = None) -> int:
     """Init ROS, run ``node_class`` until it ends, Ctrl-C or SIGTERM (both end the run cleanly), shut down."""
-    def _terminate(signum, frame):
-        raise KeyboardInterrupt
-
-    signal.signal(signal.SIGTERM, _terminate)
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda signum, frame: STOP.set())
     rclpy.init(args=args, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
     node = None
     try:
