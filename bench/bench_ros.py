@@ -16,9 +16,12 @@ import argparse
 import os
 import random
 import signal
+import statistics
 import subprocess
 import sys
+import tempfile
 import time
+from pathlib import Path
 
 
 def executor(kind: str, context=None):
@@ -34,8 +37,9 @@ def echo(kind: str) -> None:
     from geometry_msgs.msg import Vector3Stamped
     from sensor_msgs.msg import JointState
 
-    from amb_plant.nodes.plant_node import RELIABLE
+    from amb_plant.nodes.plant_node import RELIABLE, STOP, running
 
+    signal.signal(signal.SIGINT, lambda signum, frame: STOP.set())   # as the nodes: a flag, not an exception
     rclpy.init(signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
     node = rclpy.create_node("bench_echo")
     pub = node.create_publisher(Vector3Stamped, "bench/command", RELIABLE)
@@ -49,13 +53,9 @@ def echo(kind: str) -> None:
     node.create_subscription(JointState, "bench/sensor", on_sample, RELIABLE)
     ex = executor(kind)
     ex.add_node(node)
-    try:
-        while rclpy.ok():
-            ex.spin_once(timeout_sec=0.1)
-    except KeyboardInterrupt:
-        pass
-    finally:
-        rclpy.try_shutdown()
+    while running():
+        ex.spin_once(timeout_sec=0.1)
+    rclpy.try_shutdown()
 
 
 def raw_round_trips(n: int, kind: str = "events") -> float:
@@ -87,7 +87,10 @@ def raw_round_trips(n: int, kind: str = "events") -> float:
             msg.position = [1e-6 * k, 0.0, 0.0]
             msg.velocity = [float("nan"), float("nan"), 1000.0]
             pub.publish(msg)
-            while not got or got[-1] != k:
+            deadline = time.perf_counter() + 10.0
+            while not got or got[-1] < k:
+                if time.perf_counter() > deadline:
+                    raise RuntimeError(f"no echo of round trip {k} within 10 s")
                 ex.spin_once(timeout_sec=1.0)
         return n / (time.perf_counter() - start)
     finally:
@@ -99,6 +102,7 @@ def raw_round_trips(n: int, kind: str = "events") -> float:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--ticks", type=int, default=4000, help="round trips and lockstep ticks to time")
+    ap.add_argument("--repeats", type=int, default=3, help="lockstep runs, each between two raw runs")
     ap.add_argument("--echo", choices=("events", "single"), help=argparse.SUPPRESS)
     args = ap.parse_args()
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
@@ -112,15 +116,26 @@ def main() -> None:
     seconds = args.ticks / 1e4
     cfg = Config.load(None, [f"sim.duration={seconds}", f"sim.window={min(0.1, seconds)}"])
     single = raw_round_trips(args.ticks, "single")
-    raw = raw_round_trips(args.ticks)
-    lock = run_experiment(cfg, "lockstep")
-    raw_after = raw_round_trips(args.ticks)     # bracket the lockstep run: the machine is noisy
-    base = 0.5 * (raw + raw_after)
-    print(f"raw rclpy round trips, EventsExecutor  {raw:6.0f} /s before, {raw_after:6.0f} /s after "
-          f"(JointState -> Vector3Stamped)")
-    print(f"raw rclpy round trips, SingleThreadedExecutor {single:6.0f} /s (reference)")
-    print(f"lockstep plant+controller {lock['ticks_per_s']:6.0f} ticks/s over {lock['ticks']} ticks")
-    print(f"ratio lockstep / raw      {lock['ticks_per_s'] / base:6.2f}   (target >= 0.8)")
+    # raw and lockstep interleaved, each lockstep run against the mean of the raw runs either side of it:
+    # the machine is noisy, so the median of the pairs is the figure
+    raws = [raw_round_trips(args.ticks)]
+    locks = []
+    for _ in range(args.repeats):
+        locks.append(run_experiment(cfg, "lockstep"))
+        raws.append(raw_round_trips(args.ticks))
+    ratios = [lk["ticks_per_s"] / (0.5 * (a + b)) for lk, a, b in zip(locks, raws, raws[1:])]
+    lock = locks[0]
+    print("raw rclpy round trips, EventsExecutor  " + " ".join(f"{r:.0f}" for r in raws) + " /s (JointState -> Vector3Stamped)")
+    print(f"raw rclpy round trips, SingleThreadedExecutor {single:.0f} /s (reference)")
+    print("lockstep plant+controller              " + " ".join(f"{lk['ticks_per_s']:.0f}" for lk in locks)
+          + f" ticks/s over {lock['ticks']} ticks")
+    print("ratio lockstep / raw, per pair          " + " ".join(f"{r:.2f}" for r in ratios)
+          + f"; median {statistics.median(ratios):.2f} (target >= 0.8)")
+    with tempfile.TemporaryDirectory() as tmp:
+        recorded = [run_experiment(cfg, "lockstep", bag=Path(tmp) / f"bag{i}")["ticks_per_s"] for i in range(2)]
+    plain = statistics.median(lk["ticks_per_s"] for lk in locks)
+    print("lockstep recording a bag               " + " ".join(f"{r:.0f}" for r in recorded)
+          + f" ticks/s, {statistics.median(recorded) / plain:.2f} of the median lockstep rate without")
     rt = run_experiment(cfg, "realtime")
     print(f"realtime at 10 kHz: {rt['ticks_per_s']:.0f} ticks/s, tick lateness p50 {rt['lateness_p50_s'] * 1e3:.1f} ms, "
           f"p99 {rt['lateness_p99_s'] * 1e3:.1f} ms, late ticks (> 1 period) {100 * rt['late_share']:.1f} %, "

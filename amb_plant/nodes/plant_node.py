@@ -122,6 +122,7 @@ class PlantNode(Node):
                                      "clamped_commands", "rejected_service_calls", "shocks"), 0)
         self._flash_key = None
         self.bag = None
+        self.received: list = []   # commands to record: (stamp [ns], message)
         self.runs = 0
         if self.params.values["bag"]:
             # controller topics and /diagnostics reach the bag through subscriptions, as raw CDR
@@ -328,8 +329,10 @@ class PlantNode(Node):
         if not v["bag"]:
             return
         if self.bag is not None:
+            self._flush_received()
             self.bag.close()
             self.bag = None
+        self.received.clear()
         path = v["bag"] if self.runs == 0 else f"{v['bag']}_{self.runs}"
         self.runs += 1
         self.bag = BagWriter(path, v["bag_storage"], force=v["bag_force"])
@@ -347,6 +350,11 @@ class PlantNode(Node):
     def _record(self, topic: str, t_ns: int, data: bytes) -> None:
         if self.bag is not None:
             self.bag.write(topic, t_ns, data)
+
+    def _flush_received(self) -> None:
+        for ns, msg in self.received:
+            self._record_msg(self.sub_command, ns, msg)
+        self.received.clear()
 
     def _record_msg(self, endpoint, t_ns: int, msg) -> None:
         if self.bag is not None:
@@ -378,7 +386,8 @@ class PlantNode(Node):
         self.pub_sensor.publish(msg)     # first: the controller's answer is the critical path
         self.msg_clock.clock = msg.header.stamp
         self.pub_clock.publish(self.msg_clock)
-        if self.bag is not None:
+        if self.bag is not None:    # off the critical path: the controller is computing its answer now
+            self._flush_received()
             ns = I.stamp_ns(k, self.rate)
             self._record_msg(self.pub_sensor, ns, msg)
             self._record_msg(self.pub_clock, ns, self.msg_clock)
@@ -409,7 +418,8 @@ class PlantNode(Node):
     def _on_command(self, msg: Vector3Stamped) -> None:
         self.counts["commands"] += 1
         ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-        self._record_msg(self.sub_command, ns, msg)    # as received, bad ones included
+        if self.bag is not None:   # as received, bad ones included; written after the next sample is out
+            self.received.append((ns, msg))
         k = I.tick_of(ns, self.rate)
         vx, vy = msg.vector.x, msg.vector.y
         now = self.plant.tick
@@ -527,6 +537,7 @@ class PlantNode(Node):
                                            "steady_contact_force_N", "ticks_per_s") if k in summary))
         self.publish_diagnostics()
         if self.bag is not None:
+            self._flush_received()
             self.bag.close()
             self.get_logger().info(f"bag {self.bag.path} closed")
             self.bag = None
