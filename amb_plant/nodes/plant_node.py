@@ -73,8 +73,8 @@ OWN = (
     NodeParam("bag_storage", "mcap", "", "rosbag2 storage of the recording", choices=("mcap", "sqlite3"), read_only=True),
     NodeParam("bag_force", False, "", "overwrite an existing bag", read_only=True),
 )
-# rclpy's EventsExecutor dispatches in C++ (about 25 % more round trips per second here than the
-# SingleThreadedExecutor, bench/bench_ros.py); it must always be spun with a timeout
+# The nodes spin rclpy's EventsExecutor (dispatch in C++; bench/bench_ros.py prints its round-trip rate
+# next to the SingleThreadedExecutor's). It must always be spun with a timeout.
 RELIABLE = QoSProfile(depth=1000, reliability=QoSReliabilityPolicy.RELIABLE)
 LATCHED = QoSProfile(depth=1, reliability=QoSReliabilityPolicy.RELIABLE, durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
 INTERNAL_CHUNK = 200  # ticks per compiled call in internal mode
