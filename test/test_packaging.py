@@ -56,6 +56,8 @@ def test_colcon_installs_the_nodes_where_ros2_run_finds_them(install, procs, cli
 
 
 def test_launch_file_starts_plant_and_controller():
+    source = (ROOT / "launch" / "touchdown.launch.py").read_text()
+    compile(source, "touchdown.launch.py", "exec")   # at least valid Python everywhere
     if importlib.util.find_spec("launch_ros") is None:
         pytest.skip("launch_ros is not installable from PyPI here; the launch file is tested where ROS 2 is installed")
     spec = importlib.util.spec_from_file_location("touchdown_launch", ROOT / "launch" / "touchdown.launch.py")

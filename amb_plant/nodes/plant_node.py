@@ -155,19 +155,17 @@ class PlantNode(Node):
         if self.mode == "realtime":     # timing of the last TIMING_TICKS ticks
             self.lateness = np.full(min(self.n, TIMING_TICKS), np.nan)
             self.command_age = np.full(min(self.n, TIMING_TICKS), np.nan)
-        if self.mode == "internal":
-            self.chunk = np.full((INTERNAL_CHUNK * self.params.values["publish_decimation"], len(K.REC_COLUMNS)), np.nan)
         self.wall = 0.0
         self.rng = np.random.default_rng(self.params.values["sensor_seed"])
         if self.mode == "internal":
+            self.chunk = np.full((INTERNAL_CHUNK * self.params.values["publish_decimation"], len(K.REC_COLUMNS)), np.nan)
             self.gains = np.array(PIDGains.from_config(cfg).vector())
             self.pid_x, self.pid_y = np.zeros(STATE_SIZE + 1), np.zeros(STATE_SIZE + 1)
         key = tuple(cfg[k] for k in ("R_r", "R_b", "l_b", "E_r", "E_b", "nu_r", "nu_b", "K_r", "K_b",
                                       "kappa_r", "kappa_b", "mu", "Omega", "flash.omega_c"))
-        if key != self._flash_key and (cfg["Omega"] or cfg["flash.omega_c"]):
-            self.flash_table, self._flash_key = MaxRiseTable(cfg), key
-        elif not (cfg["Omega"] or cfg["flash.omega_c"]):
-            self.flash_table = None
+        if key != self._flash_key:      # built again only when what it depends on changed (0.5 s)
+            self.flash_table = MaxRiseTable(cfg) if cfg["flash.omega_c"] or cfg["Omega"] else None
+            self._flash_key = key
         self._open_bag()
         config = String(data=json.dumps(dict(cfg.items())))
         self.pub_config.publish(config)
@@ -335,7 +333,13 @@ class PlantNode(Node):
         self.received.clear()
         path = v["bag"] if self.runs == 0 else f"{v['bag']}_{self.runs}"
         self.runs += 1
-        self.bag = BagWriter(path, v["bag_storage"], force=v["bag_force"])
+        try:
+            self.bag = BagWriter(path, v["bag_storage"], force=v["bag_force"])
+        except BagError as exc:
+            if self.runs == 1:
+                raise                # at start: the node stops with the reason
+            self.get_logger().error(f"not recording this run: {exc}")   # after ~/reset: the plant runs on
+            return
         for endpoint, key in ((self.pub_sensor, I.SENSOR), (self.sub_command, I.COMMAND),
                               (self.pub_contact, I.CONTACT), (self.pub_state, I.STATE), (self.pub_flash, I.FLASH),
                               (self.pub_config, I.CONFIG), (self.pub_clock, I.CLOCK)):
