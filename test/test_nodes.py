@@ -9,7 +9,7 @@ from std_srvs.srv import SetBool, Trigger
 
 from amb_plant import Config, simulate
 from amb_plant.nodes.experiment import run_experiment
-from rostest import log_of, read_json, ros_env, wait_exit
+from rostest import log_of, read_json, wait_exit
 
 CASE = Config.load("config/case_study.yaml", ["sim.duration=0.3", "sim.window=0.1"])
 # a balanced rotor at rest in the centre: no contact until a shock

@@ -112,7 +112,3 @@ def _own_range(p: NodeParam) -> str:
         return "any"
     return f"[{p.lo:g}, {p.hi:g}]"
 
-
-def config_overrides(cfg: Config) -> dict[str, Any]:
-    """The Config as ROS parameter values (a params file's ``ros__parameters`` mapping)."""
-    return dict(cfg.items())
