@@ -96,6 +96,21 @@ class Plant:
         return Sample(self.tick, self.t, float(self.state[K.XR]), float(self.state[K.YR]),
                       (omega * self.t) % (2 * math.pi), float(omega))
 
+    def record(self, row: np.ndarray) -> None:
+        """Write the current tick's record row (kernel.REC_COLUMNS sampled now: time, state, force)."""
+        K.record_sample(row, self.t, self.state, self.p)
+
+    def step_recorded(self, row: np.ndarray, v_cx: float, v_cy: float) -> None:
+        """``step`` and complete ``row`` with the tick's peak force, contact share and applied voltages."""
+        self.step(v_cx, v_cy)
+        row[K.R_FPEAK], row[K.R_CONTACT] = self.last_peak, self.last_contact_share
+        row[K.R_VCX], row[K.R_VCY] = self.applied
+
+    def add_velocity(self, dvx: float, dvy: float) -> None:
+        """Add (dvx, dvy) [m/s] to the rotor velocity now."""
+        self.state[K.VXR] += dvx
+        self.state[K.VYR] += dvy
+
     def step(self, v_cx: float, v_cy: float) -> None:
         """Hold control voltages v_cx, v_cy [V] (clamped to +-V_0) over one tick and advance."""
         v0 = self.p[K.V_0]
@@ -108,8 +123,7 @@ class Plant:
     def kick(self, speed: float, beta_deg: float) -> None:
         """Velocity shock: add ``speed`` [m/s] at ``beta_deg`` from the x axis to the rotor velocity, now."""
         b = math.radians(beta_deg)
-        self.state[K.VXR] += speed * math.cos(b)
-        self.state[K.VYR] += speed * math.sin(b)
+        self.add_velocity(speed * math.cos(b), speed * math.sin(b))
 
     def pulse(self, peak_g: float, duration: float, direction_deg: float, start: float | None = None) -> None:
         """Base half-sine acceleration of ``peak_g`` g over ``duration`` s along ``direction_deg``, from
@@ -127,11 +141,9 @@ class Plant:
         kind = c["shock.kind"]
         if kind == "velocity":
             self.kick(c["shock.speed"], c["shock.beta_deg"])
-            return f"velocity step {c['shock.speed']:g} m/s at {c['shock.beta_deg']:g} deg"
-        if kind == "pulse":
+        elif kind == "pulse":
             self.pulse(c["shock.peak_g"], c["shock.duration"], c["shock.direction_deg"])
-            return f"half-sine {c['shock.peak_g']:g} g for {c['shock.duration']:g} s at {c['shock.direction_deg']:g} deg"
-        return "no shock (shock.kind = none)"
+        return shock_text(c)
 
     # contact state, as the contact service reports it
     @property
@@ -160,3 +172,14 @@ class Plant:
     def episode_table(self) -> np.ndarray:
         """Rows (start [s], end [s] or nan if ongoing, peak force [N]) of every stored contact episode."""
         return self.episodes[: min(self.episode_count, len(self.episodes))].copy()
+
+
+def shock_text(cfg: Config) -> str:
+    """The shock.* parameters of ``cfg`` in words."""
+    kind = cfg["shock.kind"]
+    if kind == "velocity":
+        return f"velocity step {cfg['shock.speed']:g} m/s at {cfg['shock.beta_deg']:g} deg"
+    if kind == "pulse":
+        return (f"half-sine {cfg['shock.peak_g']:g} g for {cfg['shock.duration']:g} s "
+                f"at {cfg['shock.direction_deg']:g} deg")
+    return "no shock (shock.kind = none)"

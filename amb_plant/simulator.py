@@ -53,16 +53,12 @@ def simulate(cfg: Config, controller: Controller | None = None, *, progress: boo
             pending = (0.0, 0.0)
             for k in range(n):
                 if k == kick_tick:
-                    plant.state[K.VXR] += kick[0]
-                    plant.state[K.VYR] += kick[1]
+                    plant.add_velocity(*kick)
                 command = controller(plant.sample())
                 if delay:
                     command, pending = pending, command
-                row = rec[k]
-                K.record_sample(row, plant.t, plant.state, plant.p)
-                plant.step(*command)
-                row[K.R_FPEAK], row[K.R_CONTACT] = plant.last_peak, plant.last_contact_share
-                row[K.R_VCX], row[K.R_VCY] = plant.applied
+                plant.record(rec[k])
+                plant.step_recorded(rec[k], *command)
                 done = k + 1
                 if done % CHUNK == 0 or done == n:
                     bar.update(done - bar.n)

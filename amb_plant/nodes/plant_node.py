@@ -40,7 +40,7 @@ from .. import kernel as K
 from ..bag import BagError, BagWriter
 from ..events import episodes_as_dicts
 from ..params import ParameterError
-from ..plant import Plant
+from ..plant import Plant, shock_text
 from ..results import RunningRecord, window_outcome
 from ..simulator import schedule_shock
 from ..thermal import MaxRiseTable
@@ -221,19 +221,16 @@ class PlantNode(Node):
         """Shocks due now, the record row of this tick, and the sensor sample published."""
         k = self.plant.tick
         if k == self.kick_tick:
-            self.plant.state[K.VXR] += self.kick[0]
-            self.plant.state[K.VYR] += self.kick[1]
+            self.plant.add_velocity(*self.kick)
         if self.queued_shock is not None:
             self._apply_shock(self.queued_shock)
         row = self.record.row(k)
-        K.record_sample(row, self.plant.t, self.plant.state, self.plant.p)
+        self.plant.record(row)
         self.publish_sample()
         return row
 
     def _end_tick(self, row: np.ndarray, command: tuple[float, float]) -> None:
-        self.plant.step(*command)
-        row[K.R_FPEAK], row[K.R_CONTACT] = self.plant.last_peak, self.plant.last_contact_share
-        row[K.R_VCX], row[K.R_VCY] = self.plant.applied
+        self.plant.step_recorded(row, *command)
         self.record.commit(self.plant.tick - 1)
         self.publish_outputs(self.plant.tick - 1, row, row[K.R_FPEAK], row[K.R_CONTACT])
 
@@ -458,14 +455,13 @@ class PlantNode(Node):
             return response
         self.queued_shock = cfg
         response.success = True
-        response.message = f"{_shock_text(cfg)}: applied at tick {self.plant.tick} (t = {self.plant.t:.6f} s)"
+        response.message = f"{shock_text(cfg)}: applied at tick {self.plant.tick} (t = {self.plant.t:.6f} s)"
         return response
 
     def _apply_shock(self, cfg) -> None:
         self.queued_shock = None
         self.counts["shocks"] += 1
-        self.plant.apply_shock(cfg)
-        self.get_logger().info(f"shock at tick {self.plant.tick}: {_shock_text(cfg)}")
+        self.get_logger().info(f"shock at tick {self.plant.tick}: {self.plant.apply_shock(cfg)}")
 
     def _srv_contact(self, request, response):
         response.success = self.plant.in_contact
@@ -565,12 +561,6 @@ class PlantNode(Node):
         msg = DiagnosticArray(status=[status])
         msg.header.stamp = self.get_clock().now().to_msg()
         self.pub_diag.publish(msg)
-
-
-def _shock_text(cfg) -> str:
-    if cfg["shock.kind"] == "velocity":
-        return f"velocity step {cfg['shock.speed']:g} m/s at {cfg['shock.beta_deg']:g} deg"
-    return f"half-sine {cfg['shock.peak_g']:g} g for {cfg['shock.duration']:g} s at {cfg['shock.direction_deg']:g} deg"
 
 
 def run_node(node_class, args: list[str] | None = None) -> int:
