@@ -468,15 +468,16 @@ def analyze(paths: Iterable[str | Path], out_dir: str | Path, cfg: Config | None
         series.append((label, t, f))
     save(contact_overlay_figure(series, "Contact force (figure 4 style)"), out / "fig4_contact_force.png")
     figures = {"fig4": "fig4_contact_force.png"}
-    profiles, flash = [], {}
+    profiles, flash, which = [], {}, []
     for a, name in zip(analyses, names):
         f_ss = a.summary()["steady_contact_force_N"]
         if isinstance(f_ss, float) and math.isfinite(f_ss) and f_ss > 0:
             res = flash_temperature(a.cfg, f_c=f_ss)
             profiles.append((res.f_c, res.s_over_a, res.temperature_rise_K))
+            which.append(name)
             flash[name] = {"f_c_N": res.f_c, "max_rise_K": res.max_rise_K, "max_at_s_over_a": res.max_at_s_over_a}
     if profiles:
-        save(flash_figure(profiles), out / "fig5_flash.png")
+        save(flash_figure(profiles, labels=which), out / "fig5_flash.png")
         figures["fig5"] = "fig5_flash.png"
     combined = {"bags": bags, "figures": figures, "flash": flash, "report": "report.md"}
     (out / "summary.json").write_text(json.dumps(_json_safe(combined), indent=1))

@@ -50,11 +50,13 @@ def touchdown_figure(t, x, y, f_c, *, omega: float, phi: float, eccentricity: fl
     return fig
 
 
-def flash_figure(profiles, title: str = "Surface temperature rise around the contact zone"):
-    """Figure 5: temperature rise [K] over s/a for several (f_c [N], s_over_a, rise [K]) profiles."""
+def flash_figure(profiles, title: str = "Surface temperature rise around the contact zone", labels=None):
+    """Figure 5: temperature rise [K] over s/a for several (f_c [N], s_over_a, rise [K]) profiles; legend
+    entries "f_c = ... kN", after ``labels`` (e.g. the bag each force comes from) when given."""
     fig, ax = plt.subplots(figsize=(7, 4.5))
-    for f_c, s_over_a, rise in profiles:
-        ax.plot(s_over_a, rise, label=f"f_c = {f_c / 1e3:g} kN")
+    for i, (f_c, s_over_a, rise) in enumerate(profiles):
+        prefix = f"{labels[i]}: " if labels else ""
+        ax.plot(s_over_a, rise, label=f"{prefix}f_c = {f_c / 1e3:.4g} kN")
     ax.set(xlabel="s/a", ylabel="temperature rise [K]", title=title, xlim=(-1, 1))
     ax.grid(alpha=0.3)
     ax.legend()
