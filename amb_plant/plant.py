@@ -92,9 +92,12 @@ class Plant:
 
     def sample(self) -> Sample:
         """The sensor reading at the current tick (true displacement; noise is the node's business)."""
-        omega = self.p[K.OMEGA]
         return Sample(self.tick, self.t, float(self.state[K.XR]), float(self.state[K.YR]),
-                      (omega * self.t) % (2 * math.pi), float(omega))
+                      self.spin_angle(self.t), float(self.p[K.OMEGA]))
+
+    def spin_angle(self, t: float) -> float:
+        """Rotor angle [rad, in [0, 2 pi)] at time t [s] (constant speed, zero at t = 0)."""
+        return (self.p[K.OMEGA] * t) % (2 * math.pi)
 
     def record(self, row: np.ndarray) -> None:
         """Write the current tick's record row (kernel.REC_COLUMNS sampled now: time, state, force)."""

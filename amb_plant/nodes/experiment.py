@@ -99,12 +99,12 @@ def run_experiment(cfg: Config, mode: str = "lockstep", plant_params: dict | Non
             code = stop(procs["plant"]) if "plant" in procs else None
             if "controller" in procs:
                 stop(procs["controller"])
-        if not summary_path.is_file():
             logs["plant"].seek(0)
             tail = logs["plant"].read()[-2000:]
+            for f in logs.values():
+                f.close()
+        if not summary_path.is_file():
             raise RuntimeError(f"the plant ended (exit code {code}) without a summary; its log ends:\n{tail}")
-        for f in logs.values():
-            f.close()
         return json.loads(summary_path.read_text())
 
 

@@ -362,9 +362,11 @@ class PlantNode(Node):
             self.bag.write(endpoint.topic_name, t_ns, serialize_message(msg))
 
     # ---------------------------------------------------------------- publishing
-    def _stamp(self, msg, k: int) -> None:
+    def _stamp(self, msg, k: int) -> int:
+        """Stamp ``msg`` with sample k's logical time; returns it [ns]."""
         ns = I.stamp_ns(k, self.rate)
         msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(ns, 1_000_000_000)
+        return ns
 
     def publish_sample(self, k: int | None = None, x: float | None = None, y: float | None = None) -> None:
         """Clock and sensor message of sample k (default: the current tick and state)."""
@@ -378,28 +380,24 @@ class PlantNode(Node):
         if v["sensor_quantum"]:
             q = v["sensor_quantum"]
             x, y = round(x / q) * q, round(y / q) * q
-        omega = plant.p[K.OMEGA]
-        t = k / self.rate
         msg = self.msg_sensor
-        self._stamp(msg, k)
-        msg.position = [x, y, (omega * t) % (2.0 * math.pi)]
-        msg.velocity = [math.nan, math.nan, float(omega)]
+        ns = self._stamp(msg, k)
+        msg.position = [x, y, plant.spin_angle(k / self.rate)]
+        msg.velocity = [math.nan, math.nan, float(plant.p[K.OMEGA])]
         self.pub_sensor.publish(msg)     # first: the controller's answer is the critical path
         self.msg_clock.clock = msg.header.stamp
         self.pub_clock.publish(self.msg_clock)
         if self.bag is not None:    # off the critical path: the controller is computing its answer now
             self._flush_received()
-            ns = I.stamp_ns(k, self.rate)
             self._record_msg(self.pub_sensor, ns, msg)
             self._record_msg(self.pub_clock, ns, self.msg_clock)
 
     def publish_outputs(self, k: int, row: np.ndarray, peak: float, share: float) -> None:
         """amb/contact, and amb/state and amb/flash_temperature when due, for tick k."""
         c = self.msg_contact
-        self._stamp(c, k)
+        ns = self._stamp(c, k)
         c.vector.x, c.vector.y, c.vector.z = float(row[K.R_FC]), float(peak), float(share)
         self.pub_contact.publish(c)
-        ns = I.stamp_ns(k, self.rate)
         self._record_msg(self.pub_contact, ns, c)
         v = self.params.values
         if k % v["state_decimation"] == 0:
@@ -424,12 +422,13 @@ class PlantNode(Node):
         k = I.tick_of(ns, self.rate)
         vx, vy = msg.vector.x, msg.vector.y
         now = self.plant.tick
+        awaited = now - 1 if self.delay else now    # lockstep: the sample whose answer is due
         if not (math.isfinite(vx) and math.isfinite(vy)) or k > now or k < 0:
             self.counts["rejected_commands"] += 1
             if self.counts["rejected_commands"] in (1, 10, 100, 1000):
                 self.get_logger().warning(f"rejected command for tick {k} ({vx!r}, {vy!r}): non-finite, or a "
                                           f"sample not yet published (now {now}); holding the last valid one")
-            if self.mode == "lockstep" and k == (now - 1 if self.delay else now):
+            if self.mode == "lockstep" and k == awaited:
                 self.answers[k] = self.last_valid
             return
         v0 = self.cfg["amb.bias_voltage"]
@@ -438,7 +437,6 @@ class PlantNode(Node):
             vx, vy = min(max(vx, -v0), v0), min(max(vy, -v0), v0)
         self.last_valid = (vx, vy)
         if self.mode == "lockstep":
-            awaited = now - 1 if self.delay else now
             if k < awaited:
                 self.counts["late_commands"] += 1
                 return
