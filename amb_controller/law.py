@@ -37,6 +37,18 @@ class AMBController:
         self.pid.reset()
         self.harmonic.reset()
 
+    def retune(self, cfg, gain: complex | None = None) -> None:
+        """New gains and harmonic settings from ``cfg`` at the next sample; the PID state (integral,
+        derivative filter) and the harmonic voltage u are kept, so the loop continues without a jump."""
+        new = AMBController.from_config(cfg, gain)
+        self.pid.retune(new.pid.gains)
+        h, n = self.harmonic, new.harmonic
+        h.gain, h._inv, h.alpha, h.limit, h.enabled = n.gain, n._inv, n.alpha, n.limit, n.enabled
+        if n.period != h.period:
+            h.period, h._acc, h._n = n.period, 0j, 0
+        if abs(h.u) > h.limit:
+            h.u *= h.limit / abs(h.u)
+
     def step(self, x: float, y: float, angle: float) -> tuple[float, float]:
         vx, vy = self.pid.step(x, y)
         hx, hy = self.harmonic.step(x, y, angle)

@@ -81,6 +81,11 @@ class PID:
         self._g = gains.vector()
         self.reset()
 
+    def retune(self, gains: PIDGains) -> None:
+        """Use ``gains`` from the next sample on; the state (integral, derivative filter) is kept."""
+        self.gains = gains
+        self._g = gains.vector()
+
     def reset(self) -> None:
         self._sx = [0.0] * STATE_SIZE
         self._sy = [0.0] * STATE_SIZE

@@ -14,6 +14,8 @@ from typing import Any, Iterable, Mapping
 
 import yaml
 
+from amb_controller.laws import NAMES as LAW_NAMES
+
 INF = math.inf
 
 
@@ -113,7 +115,10 @@ SCHEMA: tuple[Param, ...] = (
     P("amb.k_m", 1.28e-6, "N m^2/V^2", hi=1.0, doc="force coefficient", **_POS),
     P("amb.k_f", 1.28e-9, "m^2/V^2", hi=1.0, doc="saturation coefficient (saturation force k_m/k_f)", **_POS),
     P("amb.bias_voltage", 10.0, "V", hi=1e4, doc="reference voltage V_0 (|V_c| is clamped to it)", **_POS),
-    # PID controller (amb_controller.pid), acts on displacement in metres, outputs V_c in volts
+    # controller law by name (amb_controller.laws); the PID (amb_controller.pid) acts on displacement in
+    # metres and outputs V_c in volts
+    P("controller.law", "pid", "", doc="controller law: pid (PID + optional harmonic compensation) or off "
+      "(amplifiers off, V_c = 0)", kind=str, choices=LAW_NAMES),
     P("controller.kp", 24796.5, "V/m", lo=0.0, hi=1e9, doc="proportional gain"),
     P("controller.ki", 1.0e5, "V/(m s)", lo=0.0, hi=1e12, doc="integral gain"),
     P("controller.kd", 18.251, "V s/m", lo=0.0, hi=1e6, doc="derivative gain"),
