@@ -1,0 +1,177 @@
+"""The plant's command protocol, without ROS: which controller answers are applied, and what is counted.
+
+The plant publishes sample k (``published(k)``) and the controller answers it with a command stamped k.
+Every received command gets one verdict (``receive``), counted under its name:
+
+- ``rejected``: non-finite voltages, or the stamp of a sample that has not been published (k > the newest
+  sample out, or k < 0). In lockstep a non-finite answer to the awaited sample stands for the last valid
+  command, so the plant does not wait for it.
+- ``clamped``: |V| beyond +-V_0 [V], applied clamped (counted, and then accepted).
+- ``late``: lockstep, the answer to a sample already passed; realtime, older than the newest one held.
+- ``duplicate``: a second answer to a sample already answered: a second controller on the topic, or
+  the same controller twice (counted; the first answer stands).
+- otherwise ``accepted``.
+
+Lockstep: ``take(k)`` gives the answer to sample k if it has arrived; when the wait for it times out the
+node calls ``missing(k)``, which applies ``timeout_policy`` (hold the last valid command, zero, or stop)
+and marks the controller lost. While lost the plant runs on without waiting; a valid answer to a sample
+published since the loss sets ``resync``, and the node waits for the next sample's answer again, so a
+restarted controller regains lockstep. Realtime: ``newest()`` is the newest valid command (zero-order
+hold); the controller is lost once no valid command came for ``timeout`` s of wall time.
+
+Each loss is kept as (first tick, tick it ended or None, ticks without an answer): ``losses``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+VERDICTS = ("accepted", "clamped", "rejected", "late", "duplicate")
+POLICIES = ("hold", "zero", "stop")
+COUNT_KEYS = ("commands", "late_commands", "missing_commands", "rejected_commands", "clamped_commands",
+              "duplicate_commands")
+_KEEP = 4096  # answered samples remembered, to tell a duplicate from a late answer
+
+
+@dataclass
+class Loss:
+    """One stretch without the controller: from sample ``start`` until ``end`` (None while it lasts)."""
+
+    start: int
+    end: int | None = None
+    ticks: int = 0
+
+    def as_dict(self, rate_hz: float) -> dict:
+        return {"start_s": self.start / rate_hz, "end_s": None if self.end is None else self.end / rate_hz,
+                "ticks": self.ticks}
+
+
+@dataclass
+class CommandProtocol:
+    """Bookkeeping of the commands answering the plant's samples (module doc).
+
+    v0: clamp [V]; lockstep: True for the lockstep protocol, False for realtime; policy: timeout policy.
+    """
+
+    v0: float
+    lockstep: bool = True
+    policy: str = "hold"
+    counts: dict = field(default_factory=lambda: dict.fromkeys(COUNT_KEYS, 0))
+    newest_published: int = -1
+    consumed: int = -1                       # lockstep: highest sample whose answer was applied or given up
+    last_valid: tuple = (0.0, 0.0)
+    latest: tuple | None = None              # realtime: (tick, v_cx, v_cy) of the newest valid command
+    losses: list = field(default_factory=list)
+    resync: bool = False
+
+    def __post_init__(self):
+        if self.policy not in POLICIES:
+            raise ValueError(f"timeout_policy = {self.policy!r} is not allowed: one of {', '.join(POLICIES)}")
+        self._answers: dict[int, tuple[float, float]] = {}
+        self._answered: set[int] = set()
+
+    @property
+    def lost(self) -> bool:
+        return bool(self.losses) and self.losses[-1].end is None
+
+    def published(self, k: int) -> None:
+        """Sample k has gone out."""
+        self.newest_published = k
+
+    def receive(self, k: int, vx: float, vy: float) -> str:
+        """A command stamped with sample k; returns its verdict (module doc) and counts it."""
+        self.counts["commands"] += 1
+        if not (math.isfinite(vx) and math.isfinite(vy)) or k > self.newest_published or k < 0:
+            self.counts["rejected_commands"] += 1
+            if self.lockstep and k == self.consumed + 1 and k <= self.newest_published and k not in self._answers:
+                self._answers[k] = self.last_valid
+                self._answered.add(k)
+            return "rejected"
+        if self.lost and k >= self.losses[-1].start:
+            self.resync = True      # a controller answers samples of this loss: wait for it again
+        verdict = "accepted"
+        if abs(vx) > self.v0 or abs(vy) > self.v0:
+            self.counts["clamped_commands"] += 1
+            vx, vy = min(max(vx, -self.v0), self.v0), min(max(vy, -self.v0), self.v0)
+            verdict = "clamped"
+        if k in self._answered:
+            self.counts["duplicate_commands"] += 1
+            return "duplicate"
+        if self.lockstep:
+            if k <= self.consumed:
+                self.counts["late_commands"] += 1
+                self._remember(k)
+                return "late"
+            self._answers[k] = (vx, vy)
+        elif self.latest is not None and k < self.latest[0]:
+            self.counts["late_commands"] += 1
+            self._remember(k)
+            return "late"
+        else:
+            self.latest = (k, vx, vy)
+        self._remember(k)
+        self.last_valid = (vx, vy)
+        return verdict
+
+    def _remember(self, k: int) -> None:
+        self._answered.add(k)
+        if len(self._answered) > 2 * _KEEP:
+            floor = self.newest_published - _KEEP
+            self._answered = {j for j in self._answered if j > floor}
+
+    def take(self, k: int) -> tuple[float, float] | None:
+        """Lockstep: the answer to sample k if it has arrived (consumed), else None."""
+        answer = self._answers.pop(k, None)
+        if answer is not None:
+            self._consume(k)
+            if self.lost:
+                self.losses[-1].end = k
+                self.resync = False
+        return answer
+
+    def missing(self, k: int) -> tuple[float, float] | None:
+        """Lockstep: no answer to sample k in time. Counts it, marks the controller lost and returns the
+        policy's command (None for ``stop``)."""
+        self._consume(k)
+        self.counts["missing_commands"] += 1
+        self.resync = False
+        if not self.lost:
+            self.losses.append(Loss(k))
+        self.losses[-1].ticks += 1
+        if self.policy == "stop":
+            return None
+        return self.last_valid if self.policy == "hold" else (0.0, 0.0)
+
+    def _consume(self, k: int) -> None:
+        self.consumed = max(self.consumed, k)
+        for j in [j for j in self._answers if j <= k]:   # answers to passed samples can no longer apply
+            del self._answers[j]
+
+    def newest(self, k: int, silent_for: float, timeout: float) -> tuple[float, float]:
+        """Realtime: the command to hold during tick k, given ``silent_for`` [s] of wall time since the
+        last valid command (or since the run started). Beyond ``timeout`` [s] the controller is lost and
+        the tick counted as missing; the policy's command (hold or zero; stop is the node's to do) applies."""
+        if silent_for > timeout:
+            if not self.lost:
+                self.losses.append(Loss(k))
+            self.losses[-1].ticks += 1
+            self.counts["missing_commands"] += 1
+            if self.policy == "zero":
+                return 0.0, 0.0
+        elif self.lost:
+            self.losses[-1].end = k
+        if self.latest is None:
+            return 0.0, 0.0
+        return self.latest[1], self.latest[2]
+
+    def age(self, k: int) -> int | None:
+        """Realtime: age in ticks of the command held at tick k (None if none yet)."""
+        return None if self.latest is None else k - self.latest[0]
+
+    def report(self, rate_hz: float) -> dict:
+        """Counts and controller losses for the summary: ``controller_lost`` (any loss in the run),
+        ``controller_lost_ticks`` and ``controller_losses`` (start_s, end_s or None, ticks)."""
+        return {**self.counts, "controller_lost": bool(self.losses),
+                "controller_lost_ticks": sum(loss.ticks for loss in self.losses),
+                "controller_losses": [loss.as_dict(rate_hz) for loss in self.losses]}

@@ -1,0 +1,89 @@
+"""The command protocol (amb_plant.commands) with plain calls: every verdict, losses and resynchronisation."""
+
+import math
+
+from amb_plant.commands import CommandProtocol
+
+
+def lockstep(**kw) -> CommandProtocol:
+    return CommandProtocol(v0=10.0, **kw)
+
+
+def test_an_answer_to_a_sample_not_yet_published_is_rejected():
+    """Issue 8.2: with delay 1 the plant steps tick k before it waits for the answer to k; a command
+    stamped k + 1 then names a sample nobody has seen yet and must not be applied."""
+    p = lockstep()
+    p.published(0)
+    assert p.receive(0, 1.0, 2.0) == "accepted"
+    assert p.receive(1, 9.0, 9.0) == "rejected"     # sample 1 not out
+    assert p.take(0) == (1.0, 2.0)
+    p.published(1)
+    assert p.take(1) is None                        # the bogus one was not kept for sample 1
+    assert p.receive(1, 3.0, 4.0) == "accepted" and p.take(1) == (3.0, 4.0)
+    assert p.counts["rejected_commands"] == 1 and p.counts["commands"] == 3
+
+
+def test_every_bad_kind_is_counted_once():
+    p = lockstep()
+    p.published(0)
+    assert p.receive(0, math.nan, 0.0) == "rejected"       # non-finite: the awaited sample holds the last valid
+    assert p.take(0) == (0.0, 0.0)
+    p.published(1)
+    assert p.receive(1, 1e3, -1e3) == "clamped" and p.take(1) == (10.0, -10.0)
+    p.published(2)
+    assert p.receive(2, 1.0, 1.0) == "accepted"
+    assert p.receive(2, 5.0, 5.0) == "duplicate"           # a second controller answering the same sample
+    assert p.take(2) == (1.0, 1.0)                          # the first answer stands
+    assert p.receive(1, 1.0, 1.0) == "duplicate"            # sample 1 was answered already
+    p.published(3)
+    assert p.missing(3) == (1.0, 1.0)                       # hold
+    assert p.receive(3, 0.5, 0.5) == "late"                 # sample 3 was given up: late
+    assert p.receive(-1, 0.0, 0.0) == "rejected"
+    c = p.counts
+    assert (c["rejected_commands"], c["clamped_commands"], c["duplicate_commands"], c["late_commands"],
+            c["missing_commands"], c["commands"]) == (2, 1, 2, 1, 1, 7)
+
+
+def test_policies():
+    for policy, expected in (("hold", (2.0, 3.0)), ("zero", (0.0, 0.0)), ("stop", None)):
+        p = lockstep(policy=policy)
+        p.published(0)
+        p.receive(0, 2.0, 3.0)
+        p.take(0)
+        p.published(1)
+        assert p.missing(1) == expected
+
+
+def test_a_restarted_controller_resynchronises_and_the_loss_is_reported():
+    """Lost at sample 5 for 3 samples; a valid answer to a sample published since the loss sets resync;
+    the next answer in time ends the loss."""
+    p = lockstep()
+    for k in range(5):
+        p.published(k)
+        p.receive(k, 0.1, 0.1)
+        assert p.take(k) == (0.1, 0.1)
+    for k in (5, 6, 7):
+        p.published(k)
+        p.missing(k)
+    assert p.lost and not p.resync
+    p.published(8)
+    assert p.receive(6, 0.2, 0.2) == "late" and p.resync    # the new controller answers an old sample late
+    p.receive(8, 0.3, 0.3)
+    assert p.take(8) == (0.3, 0.3) and not p.lost
+    r = p.report(10_000.0)
+    assert r["controller_lost"] and r["controller_lost_ticks"] == 3 and r["missing_commands"] == 3
+    assert r["controller_losses"] == [{"start_s": 5e-4, "end_s": 8e-4, "ticks": 3}]
+
+
+def test_realtime_holds_the_newest_and_loses_a_silent_controller():
+    p = CommandProtocol(v0=10.0, lockstep=False, policy="zero")
+    for k in range(4):
+        p.published(k)
+    assert p.receive(2, 1.0, 1.0) == "accepted"
+    assert p.receive(1, 2.0, 2.0) == "late"                 # older than the one held
+    assert p.newest(3, silent_for=0.0, timeout=0.5) == (1.0, 1.0) and p.age(3) == 1
+    assert p.newest(4, silent_for=0.6, timeout=0.5) == (0.0, 0.0) and p.lost   # policy zero once lost
+    p.published(5)
+    p.receive(5, 3.0, 3.0)
+    assert p.newest(6, silent_for=0.0, timeout=0.5) == (3.0, 3.0) and not p.lost
+    assert p.report(1e4)["controller_losses"] == [{"start_s": 4e-4, "end_s": 6e-4, "ticks": 1}]
