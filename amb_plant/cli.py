@@ -10,6 +10,7 @@ from pathlib import Path
 from .analysis import add_parser as add_analyze_parser
 from .bag import BagError
 from .events import OUTCOMES
+from .exitcodes import CONTROLLER_LOST, FAILED, INTERRUPTED, OK
 from .params import SCHEMA, Config, ParameterError
 
 DEFAULT_CONFIG = Path(__file__).resolve().parent.parent / "config" / "case_study.yaml"
@@ -99,16 +100,51 @@ def cmd_node(args) -> int:
 
 
 def cmd_experiment(args) -> int:
-    from .nodes.experiment import run_experiment
+    from .jsonio import dumps
+    from .nodes.experiment import ExperimentError, run_experiment
 
     cfg = _config(args)
-    summary = run_experiment(cfg, args.mode, progress=sys.stderr.isatty() and not args.json, bag=args.bag,
-                             storage=args.storage, force=args.force)
+    try:
+        summary = run_experiment(cfg, args.mode, progress=sys.stderr.isatty() and not args.json, bag=args.bag,
+                                 storage=args.storage, force=args.force, controller=args.controller,
+                                 no_controller=args.no_controller, namespace=args.namespace,
+                                 tolerate_controller_loss=args.tolerate_controller_loss)
+    except ExperimentError as exc:
+        print(f"amb: error: {exc}", file=sys.stderr)
+        return exc.code
     if args.json:
-        print(json.dumps(summary))
+        print(dumps(summary))
     else:
-        _print_table({k: v for k, v in summary.items() if k != "episodes"})
-    return 0 if summary.get("end") == "completed" else 130 if summary.get("end") == "interrupted" else 1
+        _print_table({k: v for k, v in summary.items() if not isinstance(v, (list, dict))})
+    code, why = experiment_exit(summary, args.tolerate_controller_loss)
+    if why:
+        print(f"amb: {'warning' if code == OK else 'error'}: {why}", file=sys.stderr)
+    return code
+
+
+def experiment_exit(summary: dict, tolerate_controller_loss: bool) -> tuple[int, str]:
+    """Exit code of an experiment from its summary, and the one line saying why when it is not plain."""
+    end = summary.get("end", "")
+    if end == "interrupted":
+        return INTERRUPTED, ""
+    if end.startswith(("failed", "diverged")):
+        return FAILED, f"the run {end}"
+    if summary.get("interference"):
+        note = (f"interference: {summary.get('command_publishers_max')} publishers on amb/command, "
+                f"{summary.get('sensor_publishers_max')} on amb/sensor, {summary.get('duplicate_commands')} "
+                "duplicate answers: another controller or plant shares this ROS domain and namespace")
+        return FAILED, note
+    if end.startswith("controller lost") or summary.get("controller_lost"):
+        losses = summary.get("controller_losses") or []
+        first = losses[0]["start_s"] if losses else summary.get("sim_time_s")
+        note = (f"{end if end.startswith('controller lost') else 'controller lost'}: first at t = {first:.6g} s, "
+                f"{summary.get('controller_lost_ticks', 0)} ticks without an answer")
+        if tolerate_controller_loss and not end.startswith(("controller lost", "stopped")):
+            return OK, note + " (tolerated)"
+        return CONTROLLER_LOST, note + ("" if tolerate_controller_loss else
+                                        " (--tolerate-controller-loss to accept a run with a lost controller)")
+    return (OK, "") if end == "completed" else (FAILED, f"the run ended: {end}")
+
 
 
 def cmd_params(args) -> int:
@@ -150,7 +186,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--mode", default="lockstep", help="lockstep (default), realtime or internal")
     p.add_argument("--bag", type=Path, metavar="DIR", help="record every topic to this rosbag2 directory")
     p.add_argument("--storage", default="mcap", help="bag storage: mcap (default) or sqlite3")
-    p.add_argument("--force", action="store_true", help="overwrite an existing bag")
+    p.add_argument("--force", action="store_true", help="overwrite an existing bag (and nothing but a bag)")
+    who = p.add_mutually_exclusive_group()
+    who.add_argument("--controller", metavar="CMD",
+                     help="run this command as the controller instead of ours (it gets --ros-args -r __ns:=NS)")
+    who.add_argument("--no-controller", action="store_true",
+                     help="start no controller: wait for one of yours (namespace / unless --namespace)")
+    p.add_argument("--namespace", metavar="NS",
+                   help="ROS namespace of the pair (default: one of this experiment's own; / with --no-controller)")
+    p.add_argument("--tolerate-controller-loss", action="store_true",
+                   help="a controller that dies or stops answering is reported, and the run goes on (exit 0)")
     p.set_defaults(func=cmd_experiment)
     add_analyze_parser(sub)
     p = sub.add_parser("params", help="list every parameter, unit and allowed range")

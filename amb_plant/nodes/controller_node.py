@@ -1,8 +1,11 @@
-"""The controller node: amb_controller.AMBController (PID + synchronous-harmonic compensation) over ROS 2.
+"""The controller node: the law named by ``controller.law`` (amb_controller.laws; default the PID with
+optional synchronous-harmonic compensation) over ROS 2.
 
 Answers every amb/sensor message at once with an amb/command carrying that message's stamp. A sample
 with the stamp of the previous one is answered again with the same command (the law is not stepped
 twice); a stamp earlier than the previous one means the plant was reset, and the law is reset too.
+Parameters set at run time apply at the next sample: gains and harmonic settings retune the law with
+its state kept; a new ``controller.law`` builds the new law from its initial state.
 """
 
 from __future__ import annotations
@@ -14,15 +17,16 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Vector3Stamped
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool
 
-from amb_controller import AMBController
+from amb_controller import laws
 
 from .. import interface as I
 from ..frames import phase_lag_deg
 from .parameters import NodeParam, NodeParameters
-from .plant_node import RELIABLE, run_node, running
+from .runtime import RELIABLE, run_node, running
 
 OWN = (
     NodeParam("diagnostics_period", 1.0, "s", "wall time between /diagnostics messages", lo=0.01, hi=3600.0),
@@ -30,12 +34,13 @@ OWN = (
 
 
 class ControllerNode(Node):
-    """Thin ROS shell over AMBController; gains and harmonic settings are the controller.* parameters."""
+    """Thin ROS shell over a law of amb_controller.laws; its settings are the controller.* parameters."""
 
     def __init__(self, **kwargs):
-        super().__init__(I.CONTROLLER_NODE, **kwargs)
+        super().__init__(I.CONTROLLER_NODE, allow_undeclared_parameters=True, **kwargs)
         self.params = NodeParameters(self, OWN)
-        self.law = AMBController.from_config(self.params.config)
+        self.params.listeners.append(self._on_parameters)
+        self.law = laws.build(self.params.config)
         self.executor_ = EventsExecutor(context=self.context)
         self.executor_.add_node(self)
         self.pub_command = self.create_publisher(Vector3Stamped, I.COMMAND, RELIABLE)
@@ -47,8 +52,20 @@ class ControllerNode(Node):
         self.command = Vector3Stamped()
         self.last_ns = -1
         self.updates_seen = 0
-        self.counts = {"samples": 0, "rejected_samples": 0, "resets": 0, "repeats": 0}
+        self.counts = {"samples": 0, "rejected_samples": 0, "resets": 0, "repeats": 0, "retunes": 0}
         self.create_timer(self.params.values["diagnostics_period"], self.publish_diagnostics)
+
+    def _on_parameters(self, names: set) -> None:
+        cfg = self.params.config
+        if "controller.law" in names:
+            self.law = laws.build(cfg)
+            self.updates_seen = 0
+            what = f"law {cfg['controller.law']} from its initial state"
+        else:
+            self.law.retune(cfg)
+            what = ", ".join(sorted(names))
+        self.counts["retunes"] += 1
+        self.get_logger().info(f"retuned at the next sample: {what}")
 
     def run(self) -> None:
         while running():
@@ -81,8 +98,8 @@ class ControllerNode(Node):
             self.command.vector.x, self.command.vector.y = self.law.step(x, y, angle)
         self.command.header.stamp = msg.header.stamp
         self.pub_command.publish(self.command)
-        h = self.law.harmonic
-        if h.updates != self.updates_seen:
+        h = getattr(self.law, "harmonic", None)
+        if h is not None and h.updates != self.updates_seen:
             self.updates_seen = h.updates
             self._publish_harmonic(msg.header.stamp)
 
@@ -100,17 +117,28 @@ class ControllerNode(Node):
         self.pub_harmonic.publish(harm)
 
     def _srv_enable(self, request, response):
-        self.law.harmonic.enabled = bool(request.data)
-        response.success = True
+        if getattr(self.law, "harmonic", None) is None:
+            response.success = False
+            response.message = f"controller.law {self.params.config['controller.law']} has no harmonic compensation"
+            return response
+        # through the parameter, so that controller.harmonic always says what runs
+        result = self.set_parameters([Parameter("controller.harmonic", value=bool(request.data))])[0]
+        response.success = result.successful
+        if not result.successful:
+            response.message = result.reason
+            return response
         response.message = f"synchronous-harmonic compensation {'on' if request.data else 'off'}, |u| = {abs(self.law.harmonic.u):.4g} V"
         return response
 
     def publish_diagnostics(self) -> None:
-        h = self.law.harmonic
-        values = {**self.counts, "harmonic": h.enabled, "harmonic_u_V": abs(h.u),
-                  "synchronous_amplitude_m": abs(h.estimate)}
-        status = DiagnosticStatus(level=DiagnosticStatus.OK, name=f"{self.get_name()}: controller",
-                                  message="harmonic on" if h.enabled else "PID", hardware_id="amb_plant",
+        h = getattr(self.law, "harmonic", None)
+        law = self.params.config["controller.law"]
+        values = {**self.counts, "law": law}
+        if h is not None:
+            values.update({"harmonic": h.enabled, "harmonic_u_V": abs(h.u), "synchronous_amplitude_m": abs(h.estimate)})
+        status = DiagnosticStatus(level=DiagnosticStatus.OK, name=f"{self.get_fully_qualified_name()}: controller",
+                                  message=law + (" + harmonic" if h is not None and h.enabled else ""),
+                                  hardware_id="amb_plant",
                                   values=[KeyValue(key=k, value=str(v)) for k, v in values.items()])
         msg = DiagnosticArray(status=[status])
         msg.header.stamp = self.get_clock().now().to_msg()

@@ -12,8 +12,10 @@ fall behind or drop), and no third process competes for this machine's two cores
 
 from __future__ import annotations
 
+import itertools
 import json
 import os
+import shlex
 import signal
 import subprocess
 import sys
@@ -23,22 +25,54 @@ from pathlib import Path
 
 import yaml
 
+from .. import interface as I
 from ..bag import STORAGES, BagError
+from ..exitcodes import FAILED
 from ..params import Config, ParameterError
 from .plant_node import MODES
 
 STOP_WAIT = 10.0  # s to wait for a process to end after SIGINT before SIGKILL
+POLL = 0.2        # s between looks at the processes
+_RUNS = itertools.count()
+
+
+class ExperimentError(RuntimeError):
+    """An experiment could not run or ended badly; ``code`` is the exit code (amb_plant.exitcodes)."""
+
+    def __init__(self, message: str, code: int = FAILED):
+        super().__init__(message)
+        self.code = code
 
 
 def params_file(cfg: Config, plant: dict, path: Path) -> Path:
-    """A ROS 2 params file: the Config for every node (/**), then the plant's own settings."""
+    """A ROS 2 params file: the Config for every node (/**), then the plant's own settings (any namespace)."""
     path.write_text(yaml.safe_dump({"/**": {"ros__parameters": dict(cfg.items())},
-                                    "plant": {"ros__parameters": plant}}, sort_keys=False))
+                                    "/**/plant": {"ros__parameters": plant}}, sort_keys=False))
     return path
 
 
-def node_command(name: str, params: Path) -> list[str]:
-    return [sys.executable, "-m", f"amb_plant.nodes.{name}_node", "--ros-args", "--params-file", str(params)]
+def ros_args(params: Path | None, namespace: str) -> list[str]:
+    args = ["--ros-args", "-r", f"__ns:={namespace}"]
+    return args + (["--params-file", str(params)] if params is not None else [])
+
+
+def node_command(name: str, params: Path, namespace: str = "/") -> list[str]:
+    return [sys.executable, "-m", f"amb_plant.nodes.{name}_node", *ros_args(params, namespace)]
+
+
+def default_namespace() -> str:
+    """A namespace of this experiment's own: two experiments on one ROS domain do not meet."""
+    return f"/amb_experiment_{os.getpid()}_{next(_RUNS)}"
+
+
+def check_namespace(ns: str) -> str:
+    """A ROS namespace: '/' or '/' followed by names of letters, digits and '_' separated by '/'."""
+    ns = "/" + ns.strip("/") if ns != "/" else ns
+    parts = ns.strip("/").split("/") if ns != "/" else []
+    if not all(p and (p[0].isalpha() or p[0] == "_") and all(c.isalnum() or c == "_" for c in p) for p in parts):
+        raise ParameterError(f"--namespace {ns!r} is not a ROS namespace: allowed '/' or /name[/name...] with "
+                             "letters, digits and '_' (not starting with a digit)")
+    return ns
 
 
 def stop(proc: subprocess.Popen, sig: int = signal.SIGINT) -> int:
@@ -55,15 +89,35 @@ def stop(proc: subprocess.Popen, sig: int = signal.SIGINT) -> int:
 
 def run_experiment(cfg: Config, mode: str = "lockstep", plant_params: dict | None = None,
                    progress: bool = False, workdir: Path | None = None, bag: str | Path | None = None,
-                   storage: str = "mcap", force: bool = False) -> dict:
+                   storage: str = "mcap", force: bool = False, controller: str | None = None,
+                   no_controller: bool = False, namespace: str | None = None,
+                   tolerate_controller_loss: bool = False) -> dict:
     """Run one experiment and return the plant's summary (``amb sim``'s keys, plus mode and ticks_per_s).
 
     plant_params: extra plant node parameters (e.g. {"timeout_policy": "zero"}). bag: record every
-    topic there (rosbag2, ``storage`` mcap or sqlite3; an existing bag only with ``force``). ROS_DOMAIN_ID
-    and ROS_AUTOMATIC_DISCOVERY_RANGE are taken from the environment (range LOCALHOST unless set).
+    topic there (rosbag2, ``storage`` mcap or sqlite3; an existing bag only with ``force``).
+    controller: a command line to run instead of our controller node (it gets ``--ros-args -r
+    __ns:=NAMESPACE`` appended, which rclpy.init() picks up); no_controller: start none and wait for one.
+    namespace: of the pair, by default one of this experiment's own (so that concurrent experiments on
+    one ROS domain stay apart), '/' with ``no_controller``. If the controller process exits before the
+    run ends, the run is stopped and ExperimentError(code CONTROLLER_LOST) raised, unless
+    ``tolerate_controller_loss``: then the plant runs on by its timeout_policy and the summary reports
+    the loss. ROS_DOMAIN_ID and ROS_AUTOMATIC_DISCOVERY_RANGE are taken from the environment (range
+    LOCALHOST unless set).
     """
     if mode not in MODES:
         raise ParameterError(f"--mode {mode!r} is not allowed: one of {', '.join(MODES)}")
+    if controller is not None and no_controller:
+        raise ParameterError("--controller and --no-controller exclude each other: give one")
+    if mode == "internal" and (controller is not None or no_controller):
+        raise ParameterError("--mode internal runs the controller law inside the plant: --controller and "
+                             "--no-controller are for lockstep and realtime")
+    ns = check_namespace(namespace if namespace is not None else "/" if no_controller else default_namespace())
+    command = None
+    if controller is not None:
+        command = shlex.split(controller)
+        if not command:
+            raise ParameterError("--controller '': allowed a command line, e.g. 'python3 my_controller.py'")
     recording = {}
     if bag is not None:
         bag = Path(bag).resolve()
@@ -84,63 +138,96 @@ def run_experiment(cfg: Config, mode: str = "lockstep", plant_params: dict | Non
         params = params_file(cfg, own, tmp / "params.yaml")
         logs = {n: open(tmp / f"{n}.log", "w+") for n in ("plant", "controller")}
         procs: dict[str, subprocess.Popen] = {}
-        previous = signal.signal(signal.SIGTERM, _interrupt)   # SIGTERM ends the run like Ctrl-C
+        previous = {sig: signal.signal(sig, _interrupt) for sig in (signal.SIGTERM, signal.SIGHUP)}
+        lost = None
         try:
-            if mode != "internal":
-                procs["controller"] = subprocess.Popen(node_command("controller", params), env=env,
-                                                       stdout=logs["controller"], stderr=subprocess.STDOUT)
-            procs["plant"] = subprocess.Popen(node_command("plant", params), env=env,
+            if mode != "internal" and not no_controller:
+                argv = command + ros_args(None, ns) if command else node_command("controller", params, ns)
+                try:
+                    procs["controller"] = subprocess.Popen(argv, env=env, stdout=logs["controller"],
+                                                           stderr=subprocess.STDOUT)
+                except OSError as exc:
+                    raise ParameterError(f"--controller {controller!r} cannot be started: {exc}") from None
+            if no_controller:
+                print(f"amb: waiting for a controller on {ns.rstrip('/')}/{I.SENSOR} -> {ns.rstrip('/')}/{I.COMMAND} "
+                      f"(ROS_DOMAIN_ID={env.get('ROS_DOMAIN_ID', '0')})", file=sys.stderr)
+            procs["plant"] = subprocess.Popen(node_command("plant", params, ns), env=env,
                                               stdout=logs["plant"], stderr=subprocess.STDOUT)
-            _follow(procs["plant"], cfg, progress)
+            lost = _follow(procs, cfg, progress, f"{ns.rstrip('/')}/{I.PLANT_NODE}: plant", tolerate_controller_loss)
         except KeyboardInterrupt:
             print("amb: interrupted: stopping the plant (it writes what it has)", file=sys.stderr)
         finally:
-            signal.signal(signal.SIGTERM, previous)
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
             code = stop(procs["plant"]) if "plant" in procs else None
             if "controller" in procs:
                 stop(procs["controller"])
-            logs["plant"].seek(0)
-            tail = logs["plant"].read()[-2000:]
-            for f in logs.values():
+            tails = {}
+            for name, f in logs.items():
+                f.seek(0)
+                tails[name] = f.read()[-2000:]
                 f.close()
         if not summary_path.is_file():
-            raise RuntimeError(f"the plant ended (exit code {code}) without a summary; its log ends:\n{tail}")
-        return json.loads(summary_path.read_text())
+            raise ExperimentError(f"the plant ended (exit code {code}) without a summary; its log ends:\n"
+                                  f"{tails['plant']}")
+        summary = json.loads(summary_path.read_text())
+        summary["namespace"] = ns
+        if lost is not None:   # the controller process ended before the run did, and that is not tolerated
+            summary["end"] = f"controller lost: its process exited with code {lost} at t = {summary.get('sim_time_s', 0.0):.6g} s"
+            summary["controller_lost"] = True
+            summary["controller_exit_code"] = lost
+            tail = tails["controller"].strip().splitlines()[-1:] or ["(no output)"]
+            summary["controller_log_tail"] = tail[0]
+        return summary
 
 
 def _interrupt(signum, frame):
     raise KeyboardInterrupt
 
 
-def _follow(plant: subprocess.Popen, cfg: Config, progress: bool) -> None:
-    """Wait for the plant to exit; with ``progress``, a bar of logical time from its /diagnostics."""
-    if not progress:
-        plant.wait()
-        return
-    from tqdm import tqdm
+def _follow(procs: dict, cfg: Config, progress: bool, status_name: str, tolerate: bool) -> int | None:
+    """Wait for the plant to exit, watching the controller process: the exit code of a controller that
+    ended first (not tolerated; the run is then stopped), else None. With ``progress``, a bar of logical
+    time from the plant's /diagnostics."""
+    plant, controller = procs["plant"], procs.get("controller")
+    bar = watcher = None
+    if progress:
+        from tqdm import tqdm
 
-    bar = tqdm(total=round(cfg["sim.duration"], 6), unit="s", desc="experiment", leave=False,
-               bar_format="{l_bar}{bar}| {n:.3f}/{total:.3f} s logical [{elapsed}]")
-    watcher = _DiagnosticsWatcher()
+        bar = tqdm(total=round(cfg["sim.duration"], 6), unit="s", desc="experiment", leave=False,
+                   bar_format="{l_bar}{bar}| {n:.3f}/{total:.3f} s logical [{elapsed}]")
+        watcher = _DiagnosticsWatcher(status_name)
+    noted = False
     try:
         while plant.poll() is None:
-            t = watcher.sim_time(0.2)
+            if controller is not None and controller.poll() is not None and not noted:
+                noted = True
+                print(f"amb: {'warning' if tolerate else 'error'}: the controller exited (code "
+                      f"{controller.returncode}) before the run ended"
+                      + ("; the plant runs on by its timeout_policy" if tolerate else ": stopping the run"),
+                      file=sys.stderr)
+                if not tolerate:
+                    return controller.returncode
+            if watcher is None:
+                time.sleep(POLL)
+                continue
+            t = watcher.sim_time(POLL)
             if t is not None:
                 bar.update(max(0.0, t - bar.n))
     finally:
-        watcher.close()
-        bar.close()
+        if watcher is not None:
+            watcher.close()
+            bar.close()
+    return None
 
 
 class _DiagnosticsWatcher:
     """A small rclpy node reading the plant's sim_time_s from /diagnostics."""
 
-    def __init__(self):
+    def __init__(self, status_name: str):
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
         from rclpy.executors import SingleThreadedExecutor
-
-        from .. import interface as I
 
         self.context = rclpy.Context()
         rclpy.init(context=self.context, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
@@ -148,11 +235,12 @@ class _DiagnosticsWatcher:
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.latest = None
+        self.status_name = status_name
         self.node.create_subscription(DiagnosticArray, I.DIAGNOSTICS, self._on_diag, 10)
 
     def _on_diag(self, msg) -> None:
         for status in msg.status:
-            if status.name.endswith(": plant"):
+            if status.name == self.status_name:
                 values = {kv.key: kv.value for kv in status.values}
                 self.latest = float(values.get("sim_time_s", "nan"))
 

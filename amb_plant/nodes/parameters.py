@@ -11,7 +11,7 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from ..params import ALIASES, SCHEMA, Config, ParameterError
+from ..params import ALIASES, BY_KEY as _SCHEMA_BY_KEY, SCHEMA, Config, ParameterError
 
 
 @dataclass(frozen=True)
@@ -26,6 +26,16 @@ class NodeParam:
     hi: float | None = None
     choices: tuple = ()
     read_only: bool = False
+    smallest: float = 0.0   # for a setting where 0 means "off": the smallest nonzero value allowed
+
+    def range_text(self) -> str:
+        if self.choices:
+            return "one of " + ", ".join(self.choices)
+        if self.lo is None:
+            return "true or false" if isinstance(self.default, bool) else "a string"
+        if self.smallest:
+            return f"0 or [{self.smallest:g}, {self.hi:g}] {self.unit}".rstrip()
+        return f"[{self.lo:g}, {self.hi:g}] {self.unit}".rstrip()
 
     def check(self, value: Any) -> Any:
         if self.choices:
@@ -37,13 +47,15 @@ class NodeParam:
                 raise ParameterError(f"{self.name} = {value!r} is not a bool: allowed true or false")
             return value
         if isinstance(self.default, str):
-            return str(value)
+            if not isinstance(value, str):
+                raise ParameterError(f"{self.name} = {value!r} is not a string")
+            return value
         kind = int if isinstance(self.default, int) else float
         if isinstance(value, bool) or not isinstance(value, (int, float)) or (kind is int and not float(value).is_integer()):
-            raise ParameterError(f"{self.name} = {value!r} is not a {kind.__name__}: allowed [{self.lo:g}, {self.hi:g}] {self.unit}")
+            raise ParameterError(f"{self.name} = {value!r} is not a {kind.__name__}: allowed {self.range_text()}")
         v = kind(value)
-        if not (math.isfinite(v) and self.lo <= v <= self.hi):
-            raise ParameterError(f"{self.name} = {value!r} is out of range: allowed [{self.lo:g}, {self.hi:g}] {self.unit}")
+        if not (math.isfinite(v) and self.lo <= v <= self.hi) or (v and abs(v) < self.smallest):
+            raise ParameterError(f"{self.name} = {value!r} is out of range: allowed {self.range_text()}")
         return v
 
 
@@ -62,7 +74,11 @@ class NodeParameters:
     """Declares the physics keys and a node's own settings on ``node``; ``config`` is the validated Config.
 
     Physics keys can be changed at run time (validated as a whole, so cross-checks such as c_r < c_m
-    hold); the node decides when a change takes effect. Unknown names given at start raise ParameterError.
+    hold); the node decides when a change takes effect: ``listeners`` are called with the set of changed
+    names after each accepted change. Unknown names or values out of range given at start raise
+    ParameterError (one line; the node exits with code 2). At run time unknown names, and the paper's
+    symbols (accepted at start only, since the parameter is listed under its key), are refused with the
+    reason; the node must be created with ``allow_undeclared_parameters=True`` so that the reason is ours.
     """
 
     def __init__(self, node: Node, own: tuple[NodeParam, ...]):
@@ -78,15 +94,20 @@ class NodeParameters:
         if unknown:
             raise ParameterError(f"unknown parameter(s) {', '.join(unknown)} for node {node.get_name()!r}: "
                                  "`amb params` lists the physics keys, the README the node's own")
+        for name, prm in overrides.items():   # checked before declaring: one line instead of a traceback
+            spec = self.own.get(name) or _SCHEMA_BY_KEY.get(name)
+            if spec is not None:
+                spec.check(prm.value)
         node.declare_parameters("", [
             (p.key, p.default, _descriptor(p.doc, p.unit, p.range_text(), p.lo, p.hi, p.kind))
             for p in SCHEMA])
         node.declare_parameters("", [
-            (p.name, p.default, _descriptor(p.doc, p.unit, _own_range(p), p.lo, p.hi, type(p.default), p.read_only))
+            (p.name, p.default, _descriptor(p.doc, p.unit, p.range_text(), p.lo, p.hi, type(p.default), p.read_only))
             for p in own])
         values = {p.key: node.get_parameter(p.key).value for p in SCHEMA}
         self.config = Config(values)
         self.values = {name: p.check(node.get_parameter(name).value) for name, p in self.own.items()}
+        self.listeners: list = []
         node.add_on_set_parameters_callback(self._on_set)
 
     def _on_set(self, params: list[Parameter]) -> SetParametersResult:
@@ -95,20 +116,22 @@ class NodeParameters:
             for prm in params:
                 if prm.name in self.own:
                     own[prm.name] = self.own[prm.name].check(prm.value)
-                elif prm.name != "use_sim_time":
+                elif prm.name in _SCHEMA_BY_KEY:
                     changes[prm.name] = prm.value
+                elif prm.name in ALIASES:
+                    raise ParameterError(f"{prm.name} is the paper's symbol for {ALIASES[prm.name]}: set "
+                                         f"{ALIASES[prm.name]} at run time (symbols are accepted at start only)")
+                elif prm.name != "use_sim_time":
+                    raise ParameterError(f"unknown parameter {prm.name!r} for node {self.node.get_name()!r}: "
+                                         "`amb params` lists the physics keys, the README the node's own")
             config = self.config.with_values(changes) if changes else self.config
         except ParameterError as exc:
             return SetParametersResult(successful=False, reason=str(exc))
         self.config = config
         self.values.update(own)
+        for listener in self.listeners:
+            listener(set(changes) | set(own))
         return SetParametersResult(successful=True)
 
 
-def _own_range(p: NodeParam) -> str:
-    if p.choices:
-        return "one of " + ", ".join(p.choices)
-    if p.lo is None:
-        return "any"
-    return f"[{p.lo:g}, {p.hi:g}]"
 

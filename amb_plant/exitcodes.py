@@ -1,0 +1,7 @@
+"""Exit codes of the ``amb`` commands and of the nodes, one meaning each."""
+
+OK = 0                # the work completed
+BAD_INPUT = 2         # a parameter, file or argument was refused before any work: one line on stderr
+FAILED = 3            # the run failed: diverged integration, an exception in the run loop, a bag write error
+CONTROLLER_LOST = 4   # amb experiment: the controller died or stopped answering (unless tolerated)
+INTERRUPTED = 130     # Ctrl-C / SIGTERM / SIGHUP: what was computed is kept
