@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-OUTCOMES = ("free", "forward rub", "backward whirl", "bouncing")
+DIVERGED = "diverged"  # the state became non-finite or left the bearing (kernel's check): no physical outcome
+OUTCOMES = ("free", "forward rub", "backward whirl", "bouncing", DIVERGED)
 CONTINUOUS_SHARE = 0.98  # share of the end window in contact above which contact counts as continuous
 
 

@@ -16,6 +16,10 @@ k_b, c_b, and its own inertial force.
 
 Contact episodes are tracked at substep resolution; onset and end times are interpolated linearly in
 the penetration between substeps.
+
+Divergence: after every tick the state is checked (all of it finite, rotor and bearing within the bearing
+radius R_b of the housing centre, beyond which the model's geometry means nothing). The first tick that
+fails sets the monitor's divergence time (the end of that tick) and the headless loop stops there.
 """
 
 from __future__ import annotations
@@ -34,27 +38,29 @@ pid_update = njit(cache=True)(_pid_update_py)
 
 # parameter vector layout
 (M_R, R_R, ECC, PHI, OMEGA, M_B, C_B, K_B, C_R, MU, V_EPS, A_H, B_H,
- C_M, K_M, K_F, V_0, DT, N_SUB, PULSE_T0, PULSE_T, PULSE_AX, PULSE_AY) = range(23)
-N_PARAMS = 23
+ C_M, K_M, K_F, V_0, DT, N_SUB, PULSE_T0, PULSE_T, PULSE_AX, PULSE_AY, R_B) = range(24)
+N_PARAMS = 24
 
 # state vector layout
 XR, YR, VXR, VYR, XB, YB, VXB, VYB = range(8)
 
 # contact monitor layout: in contact now, last penetration and its time, episode count, current episode's
-# peak, end time of the last finished episode, largest force so far
-MON_IN, MON_PEN, MON_T, MON_COUNT, MON_PEAK, MON_LAST_END, MON_MAX = range(7)
-MON_SIZE = 7
+# peak, end time of the last finished episode, largest force so far, time the state diverged (nan: it has not)
+MON_IN, MON_PEN, MON_T, MON_COUNT, MON_PEAK, MON_LAST_END, MON_MAX, MON_DIVERGED = range(8)
+MON_SIZE = 8
 
 # record columns (one row per tick, sampled at the tick's start unless noted)
 (R_T, R_XR, R_YR, R_VXR, R_VYR, R_XB, R_YB, R_FC, R_FPEAK, R_VCX, R_VCY, R_CONTACT, R_VXB, R_VYB) = range(14)
 REC_COLUMNS = ("t", "x_r", "y_r", "vx_r", "vy_r", "x_b", "y_b", "f_c", "f_peak", "v_cx", "v_cy", "contact",
                "vx_b", "vy_b")
+REC_UNITS = ("s", "m", "m", "m/s", "m/s", "m", "m", "N", "N", "V", "V", "1", "m/s", "m/s")
 # f_peak: largest force during the tick; v_cx, v_cy: voltages held during the tick; contact: share of it in contact
 
 
 def new_monitor() -> np.ndarray:
     mon = np.zeros(MON_SIZE)
     mon[MON_LAST_END] = np.nan
+    mon[MON_DIVERGED] = np.nan
     return mon
 
 
@@ -199,6 +205,10 @@ def advance(t, s, vcx, vcy, p, mon, episodes):
     mon[MON_T] = t_prev
     if peak > mon[MON_MAX]:
         mon[MON_MAX] = peak
+    r_b2 = p[R_B] * p[R_B]
+    valid = xr * xr + yr * yr < r_b2 and xb * xb + yb * yb < r_b2 and math.isfinite(vxr + vyr + vxb + vyb)
+    if not valid and math.isnan(mon[MON_DIVERGED]):
+        mon[MON_DIVERGED] = t + p[DT]
     return peak, inside / n
 
 
@@ -224,6 +234,7 @@ def run_pid(s, p, gains, pid_x, pid_y, delay, k0, n_ticks, kick_tick, kick_vx, k
     Each tick: apply the velocity kick if this is ``kick_tick``, sample, run the PID on the sample, apply
     the command answering sample k - delay (``pending`` carries it), advance, record into ``rec``.
     ``pid_x``/``pid_y`` hold each axis' PID state then the pending command; all arrays change in place.
+    Returns the number of ticks done: n_ticks, or fewer if the state diverged (the last one diverged).
     """
     dt = p[DT]
     for j in range(n_ticks):
@@ -246,3 +257,6 @@ def run_pid(s, p, gains, pid_x, pid_y, delay, k0, n_ticks, kick_tick, kick_vx, k
         row[R_VCX] = ux
         row[R_VCY] = uy
         row[R_CONTACT] = share
+        if not math.isnan(mon[MON_DIVERGED]):
+            return j + 1
+    return n_ticks

@@ -59,6 +59,8 @@ class Param:
             if isinstance(value, bool) or value in (0, 1):
                 return bool(value)
             raise ParameterError(f"{name} = {value!r} is not a bool: allowed true or false")
+        if isinstance(value, bool):  # a bool is an int to Python, not a number to a user
+            raise ParameterError(f"{name} = {value!r} is not a {self.kind.__name__}: allowed {self.range_text()}")
         try:
             if self.kind is int:
                 if isinstance(value, float) and not value.is_integer():
@@ -181,13 +183,19 @@ def flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
 
 
 class Config(Mapping[str, Any]):
-    """A validated, immutable set of parameter values (every key of SCHEMA, SI units)."""
+    """A validated, immutable set of parameter values (every key of SCHEMA, SI units).
+
+    ``notes``: one-line remarks on values Config adjusted (a sim.window longer than sim.duration is clamped
+    to it), for every entry point to print as warnings.
+    """
 
     def __init__(self, values: Mapping[str, Any] | None = None):
         merged = {p.key: p.default for p in SCHEMA}
         for k, v in (values or {}).items():
             p = resolve(k)
             merged[p.key] = p.check(v)
+        self._given = dict(merged)  # as asked, before adjustments: what with_values starts from
+        self.notes: tuple[str, ...] = _adjust(merged)
         self._v = merged
         _check_relations(self._v)
 
@@ -205,7 +213,7 @@ class Config(Mapping[str, Any]):
         return self.with_values({k.replace("__", "."): v for k, v in changes.items()})
 
     def with_values(self, changes: Mapping[str, Any]) -> "Config":
-        return Config({**self._v, **changes})
+        return Config({**self._given, **changes})
 
     @classmethod
     def load(cls, path: str | Path | None = None, overrides: Iterable[str] = ()) -> "Config":
@@ -215,7 +223,10 @@ class Config(Mapping[str, Any]):
             path = Path(path)
             if not path.is_file():
                 raise ParameterError(f"config file {str(path)!r} does not exist")
-            tree = yaml.safe_load(path.read_text()) or {}
+            try:
+                tree = yaml.safe_load(path.read_text(encoding="utf-8")) or {}
+            except (yaml.YAMLError, UnicodeDecodeError, OSError) as exc:
+                raise ParameterError(f"config file {str(path)!r} is not readable YAML: {_one_line(exc)}") from None
             if not isinstance(tree, Mapping):
                 raise ParameterError(f"config file {str(path)!r} must hold a mapping of sections")
             values.update(flatten(tree))
@@ -223,8 +234,25 @@ class Config(Mapping[str, Any]):
             key, sep, text = item.partition("=")
             if not sep:
                 raise ParameterError(f"--set {item!r} must look like key=value")
-            values[resolve(key.strip()).key] = yaml.safe_load(text)
+            try:
+                values[resolve(key.strip()).key] = yaml.safe_load(text)
+            except yaml.YAMLError as exc:
+                raise ParameterError(f"--set {item!r}: the value is not valid YAML: {_one_line(exc)}") from None
         return cls(values)
+
+
+def _one_line(exc: Exception) -> str:
+    return " ".join(str(exc).split())
+
+
+def _adjust(v: dict[str, Any]) -> tuple[str, ...]:
+    """Clamp what can be clamped without changing the run's meaning; returns one note per change."""
+    notes = []
+    if v["sim.window"] > v["sim.duration"]:
+        notes.append(f"sim.window = {v['sim.window']:g} s is longer than sim.duration: clamped to "
+                     f"{v['sim.duration']:g} s (steady values and outcome over the whole run)")
+        v["sim.window"] = v["sim.duration"]
+    return tuple(notes)
 
 
 def _check_relations(v: Mapping[str, Any]) -> None:
@@ -243,8 +271,4 @@ def _check_relations(v: Mapping[str, Any]) -> None:
     if not r0 < c_m:
         raise ParameterError(
             f"initial rotor radius hypot(x_r0, y_r0) = {r0:g} m is out of range: allowed [0, c_m = {c_m:g}) m"
-        )
-    if v["sim.window"] > v["sim.duration"]:
-        raise ParameterError(
-            f"sim.window = {v['sim.window']:g} is out of range: allowed (0, sim.duration = {v['sim.duration']:g}] s"
         )

@@ -14,6 +14,7 @@ import numpy as np
 
 from . import kernel as K
 from .contact import hertz_of
+from .magnetic import linearise
 from .params import Config
 
 G0 = 9.80665  # standard gravity [m/s^2]
@@ -29,6 +30,7 @@ def pack(cfg: Config) -> np.ndarray:
     p[K.V_EPS], p[K.A_H], p[K.B_H] = cfg["bearing.slip_smoothing"], h.a_coef, h.b_coef
     p[K.C_M], p[K.K_M], p[K.K_F], p[K.V_0] = cfg["c_m"], cfg["amb.k_m"], cfg["amb.k_f"], cfg["amb.bias_voltage"]
     p[K.DT] = 1.0 / cfg["sim.rate_hz"]
+    p[K.R_B] = cfg["R_b"]
     p[K.N_SUB] = cfg["sim.substeps"] or auto_substeps(cfg)
     return p
 
@@ -37,9 +39,10 @@ F_DESIGN = 1.0e5  # contact force [N] whose tangent stiffness sizes the automati
 H_LAMBDA = 1.6    # |h lambda| allowed for RK4 (its stability bound is 2.8 on both axes)
 
 
-def auto_substeps(cfg: Config) -> int:
-    """Substeps per tick so that h |lambda| <= H_LAMBDA for the stiffest mode, the bearing mass on its
-    mount alone or in series with the contact's tangent stiffness at F_DESIGN (8 for the case study)."""
+def mode_rates(cfg: Config) -> dict[str, float]:
+    """Largest |lambda| [1/s] of the two stiff parts: the bearing mass on its mount alone or in series with
+    the contact's tangent stiffness at F_DESIGN, and the rotor mass on that contact stiffness plus the AMB's
+    negative stiffness k_s (magnetic.linearise); the PID acts once per tick and adds none."""
     h = hertz_of(cfg)
     y = min(F_DESIGN / h.b_coef, 0.1)
     k_contact = h.a_coef / (-math.log(y) - 1.0 / 3.0)
@@ -48,7 +51,14 @@ def auto_substeps(cfg: Config) -> int:
     for k in (cfg["k_b"], cfg["k_b"] + k_contact):
         disc = c * c - 4.0 * m * k
         lam = max(lam, (c + math.sqrt(disc)) / (2.0 * m) if disc > 0 else math.sqrt(k / m))
-    return max(1, math.ceil(lam / (cfg["sim.rate_hz"] * H_LAMBDA)))
+    k_s = linearise(cfg["c_m"], cfg["amb.k_m"], cfg["amb.k_f"], cfg["amb.bias_voltage"]).k_s
+    return {"bearing": lam, "rotor": math.sqrt((k_contact + k_s) / cfg["m_r"])}
+
+
+def auto_substeps(cfg: Config, h_lambda: float = H_LAMBDA) -> int:
+    """Substeps per tick so that h |lambda| <= h_lambda for the stiffest mode (mode_rates): 8 for the case
+    study, set by the bearing; the rotor's mode matters only for a rotor lighter than about 0.09 kg."""
+    return max(1, math.ceil(max(mode_rates(cfg).values()) / (cfg["sim.rate_hz"] * h_lambda)))
 
 
 class Sample(NamedTuple):
@@ -162,6 +172,11 @@ class Plant:
     def last_contact_end(self) -> float:
         """End time [s] of the last finished contact episode (nan if none has ended)."""
         return float(self.monitor[K.MON_LAST_END])
+
+    @property
+    def diverged_at(self) -> float:
+        """Time [s] at which the state diverged (kernel: non-finite or beyond R_b), nan if it has not."""
+        return float(self.monitor[K.MON_DIVERGED])
 
     @property
     def episode_count(self) -> int:

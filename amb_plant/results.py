@@ -1,23 +1,37 @@
-"""SimResult: the time series of a run, its summary in the JSON keys of ``amb sim``, and its figures."""
+"""SimResult: the time series of a run, its summary in the JSON keys of ``amb sim``, and its figures.
+
+The summary flags states the model does not describe: ``beyond_amb_clearance`` (the rotor went further
+from the centre than the magnetic bearing clearance c_m: a real rotor would hit the AMB stator, which the
+model lacks), ``beyond_contact_law`` (a force above contact.Y_CAP B, where eq 3 is continued along its
+tangent), and ``diverged_at_s`` (the kernel's divergence check, outcome "diverged"); each flag also
+gives one line in ``warnings``.
+"""
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Sequence
 
 import numpy as np
 
 from . import kernel as K
-from .events import classify, episodes_as_dicts
+from .contact import Y_CAP, hertz_of
+from .events import DIVERGED, classify, episodes_as_dicts
 from .frames import synchronous_vector
 from .params import Config
-from .plots import save, touchdown_figure
+
+ENDS = ("completed", "interrupted", "diverged")
 
 
 @dataclass
 class SimResult:
-    """A finished (or interrupted) run: ``rec`` has one row per tick, columns ``kernel.REC_COLUMNS``."""
+    """A finished, interrupted or diverged run: ``rec`` has one row per tick, columns ``kernel.REC_COLUMNS``,
+    or, for runs longer than the simulator's record cap, one row per ``decimation`` ticks (the first
+    tick's sample, the largest f_peak and the mean contact share of its ticks); then ``running`` holds
+    the exact summary's data. ``end`` is one of ENDS, ``law`` the controller that ran, ``notes`` the
+    runner's warnings (pre-run checks, what the record keeps)."""
 
     cfg: Config
     rec: np.ndarray
@@ -25,6 +39,12 @@ class SimResult:
     episode_count: int
     in_contact_at_end: bool
     wall_time_s: float
+    end: str = "completed"
+    diverged_at: float = math.nan
+    law: str = "pid"
+    notes: Sequence[str] = ()
+    decimation: int = 1
+    running: "RunningRecord | None" = field(default=None, repr=False)
 
     def __getitem__(self, column: str) -> np.ndarray:
         """A record column by name: t [s], x_r, y_r, x_b, y_b [m], vx_r, vy_r, vx_b, vy_b [m/s], f_c, f_peak [N],
@@ -33,7 +53,7 @@ class SimResult:
 
     @property
     def ticks(self) -> int:
-        return len(self.rec)
+        return self.running.ticks if self.running is not None else len(self.rec)
 
     @property
     def sim_time_s(self) -> float:
@@ -47,19 +67,28 @@ class SimResult:
         return window_outcome(self.rec[self.end_window()], self.cfg)
 
     def summary(self) -> dict:
-        """The run's figures of merit (SI units in the key names)."""
-        return summarize(self.cfg, self.rec[self.end_window()], peak=float(np.max(self["f_peak"])),
-                         max_displacement=float(np.max(np.hypot(self["x_r"], self["y_r"]))), ticks=self.ticks,
-                         episode_count=self.episode_count, in_contact_at_end=self.in_contact_at_end,
-                         wall_time_s=self.wall_time_s)
+        """The run's figures of merit (SI units in the key names), ``end`` and ``controller_law``."""
+        run = (self.episode_count, self.in_contact_at_end, self.wall_time_s)
+        if self.running is not None:
+            out = self.running.summary(*run, diverged_at=self.diverged_at, notes=self.notes)
+        else:
+            out = summarize(self.cfg, self.rec[self.end_window()], peak=float(np.max(self["f_peak"])),
+                            max_displacement=float(np.max(np.hypot(self["x_r"], self["y_r"]))), ticks=self.ticks,
+                            episode_count=run[0], in_contact_at_end=run[1], wall_time_s=run[2],
+                            diverged_at=self.diverged_at, notes=self.notes)
+        return {**out, "end": self.end, "controller_law": self.law}
 
     def episode_list(self) -> list[dict]:
         return episodes_as_dicts(self.episodes)
 
     def plot(self, path: str | Path | None = None, title: str = ""):
-        """Figure 2/3 panels; saved to ``path`` (PNG) if given, else returned."""
+        """Figure 2/3 panels; saved to ``path`` (PNG) if given, else returned. A decimated record draws
+        each row's largest force (f_peak) so that no peak is lost."""
+        from .plots import save, touchdown_figure
+
         c = self.cfg
-        fig = touchdown_figure(self["t"], self["x_r"], self["y_r"], self["f_c"], omega=c["Omega"], phi=c["phi"],
+        force = self["f_c"] if self.decimation == 1 else self["f_peak"]
+        fig = touchdown_figure(self["t"], self["x_r"], self["y_r"], force, omega=c["Omega"], phi=c["phi"],
                                eccentricity=c["e"], c_r=c["c_r"], c_m=c["c_m"], window=c["sim.window"], title=title)
         if path is None:
             return fig
@@ -67,10 +96,11 @@ class SimResult:
         return None
 
     def save(self, path: str | Path) -> None:
-        """Time series to ``.npz`` (columns as arrays, plus episodes) or ``.csv`` (header row, SI units)."""
+        """Time series to ``.npz`` (columns as arrays, plus episodes) or ``.csv`` (header row ``t [s],x_r [m],...``)."""
         path = Path(path)
         if path.suffix == ".csv":
-            np.savetxt(path, self.rec, delimiter=",", header=",".join(K.REC_COLUMNS), comments="")
+            header = ",".join(f"{n} [{u}]" for n, u in zip(K.REC_COLUMNS, K.REC_UNITS))
+            np.savetxt(path, self.rec, delimiter=",", header=header, comments="")
         elif path.suffix == ".npz":
             np.savez_compressed(path, episodes=self.episodes, **{n: self[n] for n in K.REC_COLUMNS})
         else:
@@ -88,18 +118,44 @@ def window_outcome(rows: np.ndarray, cfg: Config) -> str:
                     1.0 / cfg["sim.rate_hz"], cfg["Omega"])
 
 
+def contact_law_limit(cfg: Config) -> float:
+    """Force [N] beyond which eq 3 is continued along its tangent (contact.Y_CAP B; 181 kN in the case study)."""
+    return Y_CAP * hertz_of(cfg).b_coef
+
+
 def summarize(cfg: Config, window: np.ndarray, *, peak: float, max_displacement: float, ticks: int,
-              episode_count: int, in_contact_at_end: bool, wall_time_s: float) -> dict:
-    """``amb sim``'s summary from the end-window record rows and the run-wide values."""
+              episode_count: int, in_contact_at_end: bool, wall_time_s: float, diverged_at: float = math.nan,
+              notes: Sequence[str] = ()) -> dict:
+    """``amb sim``'s summary from the end-window record rows and the run-wide values.
+
+    diverged_at: time [s] the state diverged (nan if not: then outcome is classified from the window);
+    notes: the runner's warnings, listed in ``warnings`` after cfg.notes and before the flags' lines.
+    """
     t, x, y = window[:, K.R_T], window[:, K.R_XR], window[:, K.R_YR]
     sv = synchronous_vector(t, x, y, cfg["Omega"], cfg["phi"])
     sim_time = ticks / cfg["sim.rate_hz"]
+    diverged = not math.isnan(diverged_at)
+    c_m, f_law = cfg["c_m"], contact_law_limit(cfg)
+    beyond_amb, beyond_law = not max_displacement < c_m, peak > f_law
+    warnings = [*cfg.notes, *notes]
+    if diverged:
+        warnings.append(f"the run diverged at t = {diverged_at:.6g} s (a non-finite state or a displacement beyond "
+                        f"R_b = {cfg['R_b']:g} m): outcome diverged, values up to then")
+    if beyond_amb:
+        warnings.append(f"the rotor left the magnetic bearing clearance: max displacement {max_displacement:.4g} m "
+                        f"> c_m = {c_m:g} m (the model has no stator contact)")
+    if beyond_law:
+        warnings.append(f"peak contact force {peak:.4g} N is beyond the contact law's valid range ({f_law:.4g} N;"
+                        " eq 3 continued along its tangent there)")
     return {
         "peak_contact_force_N": peak,
         "steady_contact_force_N": float(np.mean(window[:, K.R_FC])),
         "contact_episodes": episode_count,
         "in_contact_at_end": in_contact_at_end,
-        "outcome": window_outcome(window, cfg),
+        "outcome": DIVERGED if diverged else window_outcome(window, cfg),
+        "diverged_at_s": diverged_at if diverged else None,
+        "beyond_amb_clearance": beyond_amb,
+        "beyond_contact_law": beyond_law,
         "phase_lag_deg": sv.phase_lag_deg,
         "orbit_radius_m": float(np.mean(np.hypot(x, y))),
         "sync_amplitude_m": sv.amplitude,
@@ -108,6 +164,7 @@ def summarize(cfg: Config, window: np.ndarray, *, peak: float, max_displacement:
         "sim_time_s": sim_time,
         "wall_time_s": wall_time_s,
         "realtime_factor": sim_time / wall_time_s if wall_time_s > 0 else math.inf,
+        "warnings": warnings,
     }
 
 
@@ -139,6 +196,8 @@ class RunningRecord:
 
     def commit_rows(self, k0: int, rows: np.ndarray) -> None:
         """Rows k0 ... k0 + len(rows) - 1, computed elsewhere (the compiled loop)."""
+        if not len(rows):
+            return
         n = len(self.rows)
         for j in range(max(0, len(rows) - n), len(rows)):
             self.rows[(k0 + j) % n] = rows[j]
@@ -151,8 +210,11 @@ class RunningRecord:
         m = min(ticks, self.ticks, len(self.rows))
         return self.rows[np.arange(self.ticks - m, self.ticks) % len(self.rows)]
 
-    def summary(self, episode_count: int, in_contact_at_end: bool, wall_time_s: float) -> dict:
+    def summary(self, episode_count: int, in_contact_at_end: bool, wall_time_s: float,
+                diverged_at: float = math.nan, notes: Sequence[str] = ()) -> dict:
+        """summarize() over the committed rows (arguments as there)."""
         rows = self.last(len(self.rows))
         window = rows[end_window_mask(rows[:, K.R_T], self.cfg)]
         return summarize(self.cfg, window, peak=self.peak, max_displacement=self.max_displacement, ticks=self.ticks,
-                         episode_count=episode_count, in_contact_at_end=in_contact_at_end, wall_time_s=wall_time_s)
+                         episode_count=episode_count, in_contact_at_end=in_contact_at_end, wall_time_s=wall_time_s,
+                         diverged_at=diverged_at, notes=notes)

@@ -1,4 +1,9 @@
-"""Headless closed-loop runs: the plant with the PID law in-kernel, or with any Python controller."""
+"""Headless closed-loop runs: the plant with the PID law in-kernel, or with any Python controller.
+
+Records: up to RECORD_CAP ticks every tick is kept (14 float64 columns, 470 MB at the cap, 419 s at
+10 kHz); a longer run keeps an exact summary through results.RunningRecord (run-wide peak force and
+displacement, the last sim.window of ticks) and a record of one row per ``decimation(cfg)`` ticks.
+"""
 
 from __future__ import annotations
 
@@ -9,66 +14,187 @@ from typing import Callable
 import numpy as np
 from tqdm import tqdm
 
+from amb_controller import laws
 from amb_controller.pid import STATE_SIZE, PIDGains
 
 from . import kernel as K
 from .params import Config
 from .plant import Plant, Sample
-from .results import SimResult
+from .preflight import check
+from .results import RunningRecord, SimResult
 
 Controller = Callable[[Sample], "tuple[float, float]"]
 CHUNK = 2000  # ticks per compiled call: keeps Ctrl-C and the progress bar responsive
+RECORD_CAP = 2**22  # ticks recorded one by one; beyond, a decimated record (module doc)
+
+
+def ticks_of(cfg: Config) -> int:
+    return int(round(cfg["sim.duration"] * cfg["sim.rate_hz"]))
+
+
+def decimation(cfg: Config) -> int:
+    """Ticks per record row: 1 up to RECORD_CAP ticks, else the fewest that keep the record within it."""
+    return max(1, math.ceil(ticks_of(cfg) / RECORD_CAP))
+
+
+def controller_label(cfg: Config) -> str:
+    """The configured law as the summary's ``controller_law`` names it: pid, pid+harmonic, off."""
+    law = cfg["controller.law"]
+    return law + "+harmonic" if law == "pid" and cfg["controller.harmonic"] else law
+
+
+def pre_run_notes(cfg: Config) -> list[str]:
+    """preflight.check (raises ParameterError for a run it refuses) and what a long run's record keeps."""
+    notes = check(cfg)
+    d = decimation(cfg)
+    if d > 1:
+        notes.append(f"{ticks_of(cfg)} ticks exceed the record cap of {RECORD_CAP}: the summary stays exact, the "
+                     f"record (--out, --plot) keeps one row per {d} ticks (its largest f_peak, mean contact share)")
+    return notes
 
 
 def simulate(cfg: Config, controller: Controller | None = None, *, progress: bool = False) -> SimResult:
     """Run ``sim.duration`` seconds from eq 8's initial conditions, applying the configured shock.
 
-    With ``controller=None`` the amb_controller PID runs inside the compiled loop. Otherwise
-    ``controller(sample) -> (v_cx, v_cy)`` is called every tick; either way the command answering
-    sample k is applied during tick k + controller.delay_samples (zero until then). Ctrl-C stops the
-    run early and returns what was computed so far.
+    With ``controller=None`` the configured law runs (``controller.law``, amb_controller.laws): inside
+    the compiled loop when laws.compiled(cfg) (the PID without harmonic compensation), otherwise
+    interpreted once per tick. Otherwise ``controller(sample) -> (v_cx, v_cy)`` is called every tick;
+    either way the command answering sample k is applied during tick k + controller.delay_samples (zero
+    until then). The run stops early if the state diverges (end "diverged") and on Ctrl-C (end
+    "interrupted"), returning what was computed. ParameterError before the run if preflight refuses it.
     """
+    notes = pre_run_notes(cfg)
     plant = Plant(cfg)
-    n = int(round(cfg["sim.duration"] * cfg["sim.rate_hz"]))
-    rec = np.full((n, len(K.REC_COLUMNS)), np.nan)
+    n = ticks_of(cfg)
     kick_tick, kick = schedule_shock(cfg, plant)
-    delay = cfg["controller.delay_samples"]
-    if controller is None:
-        gains = np.array(PIDGains.from_config(cfg).vector())
-        pid_x, pid_y = np.zeros(STATE_SIZE + 1), np.zeros(STATE_SIZE + 1)
-        # zero ticks: loads (or compiles) the kernel so that neither counts in the wall time
-        K.run_pid(plant.state, plant.p, gains, pid_x, pid_y, delay, 0, 0, -1, 0.0, 0.0, plant.monitor, plant.episodes, rec)
+    label = "external" if controller is not None else controller_label(cfg)
+    if controller is None and not laws.compiled(cfg):
+        controller = laws.build(cfg)
+    loop = _Compiled(plant, kick_tick, kick) if controller is None else _Interpreted(plant, controller, kick_tick, kick)
+    d = decimation(cfg)
+    keep = _Full(n) if d == 1 else _Decimated(cfg, n, d)
     bar = tqdm(total=n, unit="tick", disable=not progress, desc="sim", leave=False)
+    end = "completed"
+    k0, rows = 0, keep.buffer(0, 0)
     start = time.perf_counter()
-    done = 0
     try:
-        if controller is None:
-            while done < n:
-                m = min(CHUNK, n - done)
-                K.run_pid(plant.state, plant.p, gains, pid_x, pid_y, delay, done, m, kick_tick, kick[0], kick[1],
-                          plant.monitor, plant.episodes, rec[done:done + m])
-                done += m
-                bar.update(m)
-        else:
-            pending = (0.0, 0.0)
-            for k in range(n):
-                if k == kick_tick:
-                    plant.add_velocity(*kick)
-                command = controller(plant.sample())
-                if delay:
-                    command, pending = pending, command
-                plant.record(rec[k])
-                plant.step_recorded(rec[k], *command)
-                done = k + 1
-                if done % CHUNK == 0 or done == n:
-                    bar.update(done - bar.n)
+        while loop.done < n and math.isnan(plant.diverged_at):
+            k0 = loop.done
+            rows = keep.buffer(k0, min(keep.chunk, n - k0))
+            loop.run(k0, rows)
+            keep.commit(k0, rows, loop.done)
+            bar.update(loop.done - k0)
     except KeyboardInterrupt:
-        pass
+        keep.commit(k0, rows, loop.done)
+        end = "interrupted"
     finally:
         bar.close()
     wall = time.perf_counter() - start
-    rec = rec[:done]
-    return SimResult(cfg, rec, plant.episode_table(), plant.episode_count, plant.in_contact, wall)
+    if not math.isnan(plant.diverged_at):
+        end = "diverged"
+    return SimResult(cfg, keep.record(), plant.episode_table(), plant.episode_count, plant.in_contact, wall,
+                     end=end, diverged_at=plant.diverged_at, law=label, notes=notes, decimation=d,
+                     running=keep.running)
+
+
+class _Compiled:
+    """The amb_controller PID inside the kernel's loop (kernel.run_pid)."""
+
+    def __init__(self, plant: Plant, kick_tick: int, kick: tuple[float, float]):
+        cfg = plant.cfg
+        self.plant, self.kick_tick, self.kick = plant, kick_tick, kick
+        self.gains = np.array(PIDGains.from_config(cfg).vector())
+        self.pid_x, self.pid_y = np.zeros(STATE_SIZE + 1), np.zeros(STATE_SIZE + 1)
+        self.delay = cfg["controller.delay_samples"]
+        self.done = 0
+        # zero ticks: loads (or compiles) the kernel so that neither counts in the wall time
+        self.run(0, np.empty((0, len(K.REC_COLUMNS))))
+
+    def run(self, k0: int, rows: np.ndarray) -> None:
+        p = self.plant
+        got = K.run_pid(p.state, p.p, self.gains, self.pid_x, self.pid_y, self.delay, k0, len(rows), self.kick_tick,
+                        self.kick[0], self.kick[1], p.monitor, p.episodes, rows)
+        p.tick = self.done = k0 + got
+
+
+class _Interpreted:
+    """A Python controller called once per tick on the plant's sample."""
+
+    def __init__(self, plant: Plant, controller: Controller, kick_tick: int, kick: tuple[float, float]):
+        self.plant, self.controller, self.kick_tick, self.kick = plant, controller, kick_tick, kick
+        self.delay = plant.cfg["controller.delay_samples"]
+        self.pending = (0.0, 0.0)
+        self.done = 0
+
+    def run(self, k0: int, rows: np.ndarray) -> None:
+        p = self.plant
+        for j, row in enumerate(rows):
+            if k0 + j == self.kick_tick:
+                p.add_velocity(*self.kick)
+            command = self.controller(p.sample())
+            if self.delay:
+                command, self.pending = self.pending, command
+            p.record(row)
+            p.step_recorded(row, *command)
+            self.done = k0 + j + 1
+            if not math.isnan(p.diverged_at):
+                return
+
+
+class _Full:
+    """Every tick's row, written in place."""
+
+    chunk = CHUNK
+    running = None
+
+    def __init__(self, n: int):
+        self.rec = np.full((n, len(K.REC_COLUMNS)), np.nan)
+        self.ticks = 0
+
+    def buffer(self, k0: int, m: int) -> np.ndarray:
+        return self.rec[k0:k0 + m]
+
+    def commit(self, k0: int, rows: np.ndarray, done: int) -> None:
+        self.ticks = done
+
+    def record(self) -> np.ndarray:
+        return self.rec[:self.ticks]
+
+
+class _Decimated:
+    """RunningRecord for the exact summary plus one row per ``d`` ticks (see decimate)."""
+
+    def __init__(self, cfg: Config, n: int, d: int):
+        self.d = d
+        self.chunk = d * max(1, CHUNK // d)  # whole buckets per chunk
+        self.buf = np.full((self.chunk, len(K.REC_COLUMNS)), np.nan)
+        self.rec = np.full((math.ceil(n / d), len(K.REC_COLUMNS)), np.nan)
+        self.running = RunningRecord(cfg)
+        self.ticks = 0
+
+    def buffer(self, k0: int, m: int) -> np.ndarray:
+        return self.buf[:m]
+
+    def commit(self, k0: int, rows: np.ndarray, done: int) -> None:
+        new = rows[self.ticks - k0:done - k0]
+        if len(new):
+            self.running.commit_rows(self.ticks, new)
+            i = self.ticks // self.d
+            out = decimate(new, self.d)
+            self.rec[i:i + len(out)] = out
+        self.ticks = max(self.ticks, done)
+
+    def record(self) -> np.ndarray:
+        return self.rec[:math.ceil(self.ticks / self.d)]
+
+
+def decimate(rows: np.ndarray, d: int) -> np.ndarray:
+    """One row per ``d`` rows: the first row's sample, with f_peak the largest and contact the mean of them."""
+    starts = np.arange(0, len(rows), d)
+    out = rows[starts].copy()
+    out[:, K.R_FPEAK] = np.maximum.reduceat(rows[:, K.R_FPEAK], starts)
+    out[:, K.R_CONTACT] = np.add.reduceat(rows[:, K.R_CONTACT], starts) / np.diff(np.append(starts, len(rows)))
+    return out
 
 
 def schedule_shock(cfg: Config, plant: Plant) -> tuple[int, tuple[float, float]]:

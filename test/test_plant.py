@@ -132,4 +132,5 @@ def test_running_record_summary_equals_the_full_record():
         chunks.commit_rows(k0, res.rec[k0:k0 + 700])
     assert len(one.rows) == 502 < res.ticks
     args = (res.episode_count, res.in_contact_at_end, res.wall_time_s)
-    assert one.summary(*args) == chunks.summary(*args) == res.summary()
+    full = {k: v for k, v in res.summary().items() if k not in ("end", "controller_law")}  # the runner's keys
+    assert one.summary(*args) == chunks.summary(*args) == full
