@@ -40,15 +40,12 @@ from .bag import BagError, BagReader, stamp_of
 from .events import classify
 from .frames import phase_lag_deg, synchronous_vector
 from .params import BY_KEY, Config, ParameterError, resolve
+from .results import contact_law_limit
 
 DEFAULT_CONFIG = Path(__file__).resolve().parent.parent / "config" / "case_study.yaml"
 TRACE_POINTS = 20000  # bound on the figure trace (buckets)
 MAX_EPISODES = 100000  # episodes kept in the list (all are counted)
 TOPIC_KEYS = {"contact": I.CONTACT, "state": I.STATE, "config": I.CONFIG}
-SUMMARY_KEYS = ("peak_contact_force_N", "steady_contact_force_N", "contact_episodes", "in_contact_at_end",
-                "outcome", "phase_lag_deg", "orbit_radius_m", "sync_amplitude_m", "max_displacement_m", "ticks",
-                "sim_time_s", "wall_time_s", "realtime_factor")
-
 
 def parse_topics(items: Iterable[str] | Mapping[str, str] | None) -> dict[str, str]:
     """Topic names by key (contact, state, config), defaults from interface.py; ``KEY=NAME`` strings or a
@@ -246,18 +243,40 @@ class TouchdownStream:
             "sim_time_s": self.n_contact / self.rate,
             "wall_time_s": nan,
             "realtime_factor": nan,
+            **self.flags(),
         }
+
+    def flags(self) -> dict:
+        """``amb sim``'s flags from the run-wide peak force and displacement, with a warning line each;
+        a bag records neither how the run ended nor a divergence time (``end``, ``diverged_at_s`` None)."""
+        c_m, f_law = float(self.cfg["c_m"]), contact_law_limit(self.cfg)
+        beyond_amb = bool(self.n_state and not self.max_disp < c_m)
+        beyond_law = bool(self.n_contact and self.peak > f_law)
+        warnings = []
+        if beyond_amb:
+            warnings.append(f"the rotor left the magnetic bearing clearance: max displacement {self.max_disp:.4g} m "
+                            f"> c_m = {c_m:g} m (the model has no stator contact)")
+        if beyond_law:
+            warnings.append(f"peak contact force {self.peak:.4g} N is beyond the contact law's valid range "
+                            f"({f_law:.4g} N; eq 3 continued along its tangent there)")
+        return {"diverged_at_s": None, "beyond_amb_clearance": beyond_amb, "beyond_contact_law": beyond_law,
+                "warnings": warnings, "end": None, "controller_law": self.cfg["controller.law"]}
 
 
 class BagAnalysis:
     """The analysis of one bag: ``summary()`` in the keys of ``SimResult.summary()``, ``episodes``
     (start_s, end_s or None if ongoing, peak_force_N), ``phase_lag_over_time`` [(t_s, lag_deg)] per window
     of sim.window seconds (t_s = the window's end), ``counts`` (messages per bag topic, from the bag's
-    metadata), ``read`` (messages analysed per key), the run's ``cfg`` and where it came from."""
+    metadata), ``read`` (messages analysed per key), ``non_finite`` (messages skipped per key because a
+    value is NaN or infinite), ``warnings`` (one line each: a bag that was not closed, skipped samples;
+    the summary's ``warnings`` add the flags' lines), the run's ``cfg`` and where it came from."""
 
     def __init__(self, path: Path, cfg: Config, config_source: str, topics: dict[str, str],
-                 counts: dict[str, int], stream: TouchdownStream, read: dict[str, int]):
+                 counts: dict[str, int], stream: TouchdownStream, read: dict[str, int],
+                 non_finite: dict[str, int], warnings: list[str]):
         self.path = path
+        self.non_finite = non_finite
+        self.warnings = warnings
         self.name = path.stem if path.is_file() else path.name
         self.cfg = cfg
         self.config_source = config_source
@@ -266,9 +285,10 @@ class BagAnalysis:
         self.read = read
         self.stream = stream
         self._summary = stream.summary()
+        self._summary["warnings"] = warnings + self._summary["warnings"]
 
     def summary(self) -> dict:
-        return dict(self._summary)
+        return {**self._summary, "warnings": list(self._summary["warnings"])}
 
     @property
     def episodes(self) -> list[dict]:
@@ -288,6 +308,7 @@ class BagAnalysis:
             "episodes": self.episodes,
             "phase_lag_over_time": [{"t_s": t, "lag_deg": lag} for t, lag in self.phase_lag_over_time],
             "counts": self.counts,
+            "non_finite_samples": self.non_finite,
             "topics": self.topics,
             "config_source": self.config_source,
             "trace_stride_ticks": self.stream.stride,
@@ -341,7 +362,9 @@ def analyze_bag(path: str | Path, cfg: Config | None = None, topics: Mapping[str
     ``cfg`` (default config/case_study.yaml). ``overrides`` (``key=value``, as --set) apply on top of
     either, e.g. ``sim.window=0.05`` for another end window. ``topics`` maps contact/state/config to the
     bag's topic names (KEY=NAME strings or a mapping); a name matches exactly, with or without the leading
-    "/", or as the only topic ending in "/NAME" (a namespaced recording).
+    "/", or as the only topic ending in "/NAME" (a namespaced recording). Messages with a NaN or
+    infinite value (contact force or share, a state position) are skipped and counted, with a warning.
+    A bag without metadata.yaml is read as far as it is recoverable, with a warning.
     """
     from tqdm import tqdm
 
@@ -373,17 +396,26 @@ def analyze_bag(path: str | Path, cfg: Config | None = None, topics: Mapping[str
         bar = tqdm(total=total, unit="msg", desc=path.name, disable=not progress, leave=False, mininterval=0.5)
         idx = None
         n = 0
+        skipped = {"contact": 0, "state": 0}
+        isfinite = math.isfinite
         try:
             for topic, _, msg in bag.messages([contact_topic, state_topic]):
                 k = I.tick_of(stamp_of(msg), rate)
                 if topic == contact_topic:
                     v = msg.vector
-                    stream.contact(k, v.x, v.y, v.z)
+                    if isfinite(v.x) and isfinite(v.y) and isfinite(v.z):
+                        stream.contact(k, v.x, v.y, v.z)
+                    else:
+                        skipped["contact"] += 1
                 else:
                     if idx is None:
                         idx = _joint_index(msg.name, path, topic)
                     p = msg.position
-                    stream.state(k, p[idx[0]], p[idx[1]], p[idx[2]], p[idx[3]])
+                    x_r, y_r, x_b, y_b = p[idx[0]], p[idx[1]], p[idx[2]], p[idx[3]]
+                    if isfinite(x_r) and isfinite(y_r) and isfinite(x_b) and isfinite(y_b):
+                        stream.state(k, x_r, y_r, x_b, y_b)
+                    else:
+                        skipped["state"] += 1
                 n += 1
                 if n & 4095 == 0:
                     bar.update(4096)
@@ -391,11 +423,19 @@ def analyze_bag(path: str | Path, cfg: Config | None = None, topics: Mapping[str
             bar.update(n - bar.n)
             bar.close()
         stream.finish()
-        if stream.n_contact == 0 or stream.n_state == 0:
-            raise BagError(f"bag {str(path)!r} has no messages on {contact_topic if stream.n_contact == 0 else state_topic}")
+        for key, topic, got in (("contact", contact_topic, stream.n_contact), ("state", state_topic, stream.n_state)):
+            if got == 0:
+                bad = f" with finite values ({skipped[key]} non-finite)" if skipped[key] else ""
+                raise BagError(f"bag {str(path)!r} has no messages on {topic}{bad}")
         counts = {t: info.count for t, info in bag.topics.items()}
+        warnings = [bag.warning] if bag.warning else []
+    if skipped["contact"] or skipped["state"]:
+        warnings.append(f"bag {str(path)!r}: skipped {skipped['contact'] + skipped['state']} messages with NaN or "
+                        f"infinite values ({skipped['contact']} on {contact_topic}, {skipped['state']} on "
+                        f"{state_topic}); analysed the finite ones")
     read = {"contact": stream.n_contact, "state": stream.n_state}
-    return BagAnalysis(path, run_cfg, source, {k: v for k, v in found.items() if v}, counts, stream, read)
+    return BagAnalysis(path, run_cfg, source, {k: v for k, v in found.items() if v}, counts, stream, read, skipped,
+                       warnings)
 
 
 def _joint_index(names, path: Path, topic: str) -> tuple[int, int, int, int]:
@@ -529,6 +569,9 @@ def cmd_analyze(args) -> int:
     except (BagError, ParameterError) as exc:
         print(f"amb: error: {exc}", file=sys.stderr)
         return 2
+    for d in result["bags"].values():
+        for line in d["summary"]["warnings"]:
+            print(f"amb: warning: {line}", file=sys.stderr)
     if args.json:
         print(json.dumps(result))
         return 0
@@ -556,8 +599,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("bags", nargs="+", type=Path, metavar="BAG", help="rosbag2 bag directory (or .mcap/.db3 file)")
     p.add_argument("--out", type=Path, default=Path("out/analysis"), help="output directory (default out/analysis)")
     p.add_argument("--json", action="store_true", help="print the combined JSON instead of a table")
-    p.add_argument("--topics", nargs="+", metavar="KEY=NAME",
-                   help=f"topic names for {', '.join(TOPIC_KEYS)} (defaults {', '.join(TOPIC_KEYS.values())})")
+    p.add_argument("--topics", nargs="+", action="extend", metavar="KEY=NAME",
+                   help=f"topic names for {', '.join(TOPIC_KEYS)} (defaults {', '.join(TOPIC_KEYS.values())}); "
+                        "repeatable")
     p.add_argument("--config", type=Path,
                    help="parameters for bags without amb/config (default config/case_study.yaml)")
     p.add_argument("--set", action="append", metavar="KEY=VALUE",

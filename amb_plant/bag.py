@@ -4,17 +4,22 @@
   ``rclpy.serialization.serialize_message`` gives them, or message objects of the Jazzy typestore.
   ``close()`` always writes ``metadata.yaml``, also when leaving its ``with`` block by an exception such
   as KeyboardInterrupt, so an interrupted recording is a complete, readable bag of what was written.
+  A failing write (full disk, ...) is a one-line ``BagError``; sqlite3 bags are committed every
+  ``SQLITE_COMMIT_PERIOD`` seconds, so a killed recording keeps all but its last second.
 - ``write_result_bag``: a headless ``simulate()`` result written as the plant node publishes it, for
   tests and benchmarks that need bags without ROS.
 - ``BagReader`` / ``read_bag``: streaming reading of selected topics; every failure to open or read a
-  bag (missing, not a bag, corrupt) is a ``BagError`` whose one-line message names the path.
+  bag (missing, not a bag, corrupt) is a ``BagError`` whose one-line message names the path. A bag
+  that was never closed (no metadata.yaml) is read as far as it is recoverable (``bag_repair``).
 """
 
 from __future__ import annotations
 
 import json
 import math
-import shutil
+import os
+import time
+from contextlib import suppress
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Iterable, Iterator, NamedTuple
 
@@ -35,6 +40,10 @@ TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 
 # rmw's "infinite" duration, as rosbag2 Jazzy writes unset deadline / lifespan / lease durations
 _INFINITE = QosTime(sec=9223372036, nsec=854775807)
+
+SQLITE_COMMIT_PERIOD = 1.0  # [s] wall time between commits of a sqlite3 bag being written
+# what a rosbag2 bag directory holds: --force replaces such a directory and nothing else
+BAG_SUFFIXES = (".mcap", ".db3", ".db3-wal", ".db3-shm", ".db3-journal")
 
 
 class BagError(Exception):
@@ -93,11 +102,45 @@ def _one_line(exc: BaseException) -> str:
     return " ".join(str(exc).split()) or type(exc).__name__
 
 
+def _reason(exc: BaseException) -> str:
+    """The one-line cause of a failure: an OSError's strerror ("No space left on device"), else its text."""
+    if isinstance(exc, OSError) and exc.strerror:
+        return exc.strerror
+    return _one_line(exc)
+
+
+def check_replaceable(path: Path) -> list[Path]:
+    """The entries of ``path`` if it is a rosbag2 bag that ``--force`` may replace: a real directory (not
+    a symlink, not the working directory) holding only regular files named metadata.yaml or ending in
+    BAG_SUFFIXES (a crashed bag without metadata.yaml included). Anything else is a BagError."""
+    where = f"bag {str(path)!r}"
+    allowed = "--force replaces only a rosbag2 bag directory (metadata.yaml, *.mcap, *.db3)"
+    if path.is_symlink():
+        raise BagError(f"{where} is a symbolic link: {allowed}")
+    if not path.is_dir():
+        raise BagError(f"{where} exists and is not a directory: {allowed}")
+    if path.resolve() == Path.cwd().resolve():
+        raise BagError(f"{where} is the working directory: {allowed}")
+    entries = sorted(path.iterdir())
+    for entry in entries:
+        if entry.is_symlink() or not entry.is_file() or not (
+                entry.name == "metadata.yaml" or entry.name.endswith(BAG_SUFFIXES)):
+            raise BagError(f"{where} is not a rosbag2 bag (it holds {entry.name!r}): {allowed}")
+    return entries
+
+
 class BagWriter:
     """A rosbag2 bag being written. Use as a context manager, or call ``close()`` yourself.
 
     ``path`` is the bag directory; an existing path is refused (``BagError``) unless ``force``, which
-    removes it first. ``storage`` is "mcap" (default) or "sqlite3".
+    replaces it if it is a rosbag2 bag and refuses anything else (``check_replaceable``). ``storage`` is
+    "mcap" (default) or "sqlite3".
+
+    A write that fails (full disk or any other error of the storage) raises ``BagError("bag '<path>'
+    write failed: No space left on device")``; later writes raise it again, and ``close()`` still closes
+    the storage with what was written before. If even that fails, ``close()`` raises a BagError and the
+    bag is left without metadata.yaml: ``amb analyze`` reads what is recoverable and ``amb bag reindex``
+    completes it.
     """
 
     def __init__(self, path: str | Path, storage: str = "mcap", force: bool = False):
@@ -107,10 +150,9 @@ class BagWriter:
         if self.path.exists() or self.path.is_symlink():
             if not force:
                 raise BagError(f"bag {str(self.path)!r} exists already: not overwriting it without --force")
-            if self.path.is_dir() and not self.path.is_symlink():
-                shutil.rmtree(self.path)
-            else:
-                self.path.unlink()
+            for entry in check_replaceable(self.path):
+                entry.unlink()
+            self.path.rmdir()
         self.storage = storage
         self._writer = Writer(self.path, version=BAG_VERSION, storage_plugin=STORAGES[storage])
         try:
@@ -120,6 +162,13 @@ class BagWriter:
         self._connections: dict[str, Any] = {}
         self._lengths: dict[tuple[str, int], int] = {}
         self._closed = False
+        self.failure: str | None = None  # the reason of the first failed write
+        self._sqlite = getattr(self._writer.storage, "conn", None) if storage == "sqlite3" else None
+        self._commit_at = 0.0  # monotonic time [s] of the next sqlite3 commit (the first write commits)
+
+    def _failed(self, exc: BaseException) -> BagError:
+        self.failure = self.failure or _reason(exc)
+        return BagError(f"bag {str(self.path)!r} write failed: {self.failure}")
 
     def topic(self, name: str, msgtype: str | None = None, offered_qos: Qos | None = None) -> None:
         """Register topic ``name`` (type from ``interface.TYPES`` unless given, "/amb/x" and "amb/x" alike;
@@ -132,13 +181,20 @@ class BagWriter:
                 raise BagError(f"bag {str(self.path)!r}: no message type known for topic {name!r}")
             msgtype = I.TYPES[known]
         profile = offered_qos or DEFAULT_QOS.get(known, qos(10))
-        self._connections[name] = self._writer.add_connection(
-            name, msgtype, typestore=TYPESTORE, serialization_format="cdr", offered_qos_profiles=[profile])
+        if self.failure:
+            raise BagError(f"bag {str(self.path)!r} write failed: {self.failure}")
+        try:
+            self._connections[name] = self._writer.add_connection(
+                name, msgtype, typestore=TYPESTORE, serialization_format="cdr", offered_qos_profiles=[profile])
+        except Exception as exc:
+            raise self._failed(exc) from None
 
     def write(self, name: str, t_ns: int, data: bytes | memoryview) -> None:
         """Write one CDR-serialized message received at ``t_ns``; registers the topic on first use."""
         if self._closed:
             raise BagError(f"bag {str(self.path)!r} is closed")
+        if self.failure:
+            raise BagError(f"bag {str(self.path)!r} write failed: {self.failure}")
         conn = self._connections.get(name)
         if conn is None:
             self.topic(name)
@@ -147,18 +203,33 @@ class BagWriter:
         n = self._lengths.get(key)
         if n is None:   # fixed-layout messages have one length: measured once per topic and size
             n = self._lengths[key] = cdr_length(data, conn.msgtype)
-        self._writer.write(conn, int(t_ns), data[:n] if n < len(data) else data)
+        try:
+            self._writer.write(conn, int(t_ns), data[:n] if n < len(data) else data)
+            if self._sqlite is not None and time.monotonic() >= self._commit_at:
+                self._sqlite.commit()  # rosbags commits only at close: a killed recording would keep nothing
+                self._commit_at = time.monotonic() + SQLITE_COMMIT_PERIOD
+        except Exception as exc:
+            raise self._failed(exc) from None
 
     def write_msg(self, name: str, t_ns: int, msg: Any) -> None:
         """Write a message object of the Jazzy typestore (serialized here)."""
         self.write(name, t_ns, TYPESTORE.serialize_cdr(msg, msg.__msgtype__))
 
     def close(self) -> None:
-        """Finish the storage file and write metadata.yaml. Safe to call more than once."""
+        """Finish the storage file and write metadata.yaml. Safe to call more than once.
+
+        If that fails (a full disk), the storage is closed as it is and a BagError says so: the bag has
+        no metadata.yaml then, and ``amb bag reindex`` completes it."""
         if self._closed:
             return
         self._closed = True
-        self._writer.close()
+        try:
+            self._writer.close()
+        except Exception as exc:
+            with suppress(Exception):  # the storage is closed as far as it can be; reindex recovers the rest
+                self._writer.abort()
+            raise BagError(f"bag {str(self.path)!r} close failed: {_reason(exc)}; what was written is "
+                           f"recoverable with amb bag reindex {os.fspath(self.path)}") from None
 
     def __enter__(self) -> "BagWriter":
         return self
@@ -283,8 +354,9 @@ class BagMessage(NamedTuple):
 class BagReader:
     """An open bag for streaming reads. ``path`` is a bag directory (or a single .mcap/.db3 file).
 
-    A bag directory whose metadata.yaml is missing but which holds one .mcap file (a recording that was
-    killed before it could close) is read from that file.
+    A bag directory without metadata.yaml (a recording killed before it could close) is read from its
+    storage file as far as it is recoverable (``bag_repair.open_unclosed``); ``warning`` then says how
+    much was read, else it is None.
     """
 
     def __init__(self, path: str | Path):
@@ -292,17 +364,17 @@ class BagReader:
         where = f"bag {str(self.path)!r}"
         if not self.path.exists():
             raise BagError(f"{where} does not exist")
-        target = self.path
+        self.warning: str | None = None
         if self.path.is_dir() and not (self.path / "metadata.yaml").exists():
-            files = sorted(self.path.glob("*.mcap"))
-            if len(files) != 1:
-                raise BagError(f"{where} is not a rosbag2 bag: no metadata.yaml")
-            target = files[0]
-        try:
-            self._reader = Reader(target)
-            self._reader.open()
-        except Exception as exc:
-            raise BagError(f"{where} cannot be read: {_one_line(exc)}") from None
+            from .bag_repair import open_unclosed
+
+            self._reader, self.warning = open_unclosed(self.path)
+        else:
+            try:
+                self._reader = Reader(self.path)
+                self._reader.open()
+            except Exception as exc:
+                raise BagError(f"{where} cannot be read: {_one_line(exc)}") from None
         self.topics: dict[str, TopicInfo] = {}
         self._conns: dict[str, list] = {}
         for c in self._reader.connections:
