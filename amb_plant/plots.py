@@ -1,33 +1,59 @@
-"""Figures in the paper's style, drawn from plain arrays (so simulations and recorded bags share them)."""
+"""Figures in the paper's style, drawn from plain arrays (so simulations and recorded bags share them).
+
+Figures are ``matplotlib.figure.Figure`` objects built without pyplot: importing this module neither
+imports pyplot nor chooses a backend, so it works headless and leaves a notebook's backend alone (a
+returned figure displays there as any Figure). ``save`` writes one to a file.
+"""
 
 from __future__ import annotations
 
 import math
 
-import matplotlib
+import numpy as np
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from .frames import synchronous_vector, to_rotating  # noqa: E402
+from .frames import synchronous_vector, to_rotating
 
 MM = 1e3
+DPI = 110  # of saved figures
+LINESTYLES = ("-", "--", ":", "-.")
+
+
+def subplots(nrows: int = 1, ncols: int = 1, *, figsize: tuple[float, float], **kw):
+    """(Figure, axes) as ``pyplot.subplots`` gives them, without pyplot; ``kw`` go to Figure.subplots."""
+    fig = Figure(figsize=figsize)
+    return fig, fig.subplots(nrows, ncols, **kw)
+
+
+def save(fig: Figure, path) -> None:
+    """Write ``fig`` to ``path`` (format from the suffix) at DPI dots per inch."""
+    fig.savefig(path, dpi=DPI)
+
+
+def orbit_limit(x, y, c_m: float) -> float:
+    """Half-width [m] of the orbit axes: 1.1 times the larger of c_m and the largest finite displacement
+    hypot(x, y) [m] (the same in the fixed and the rotating frame)."""
+    r = np.hypot(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
+    r = r[np.isfinite(r)]
+    return 1.1 * max(c_m, float(r.max()) if len(r) else 0.0)
 
 
 def touchdown_figure(t, x, y, f_c, *, omega: float, phi: float, eccentricity: float, c_r: float, c_m: float,
-                     window: float, title: str = ""):
+                     window: float, title: str = "") -> Figure:
     """Figures 2/3: (a) fixed-frame orbit with the c_r and c_m circles, (b) rotating-frame orbit (eq 9)
-    with the unbalance vector and the steady synchronous response vector, (c) contact force vs time."""
+    with the unbalance vector and the steady synchronous response vector, (c) contact force vs time.
+    t [s], x, y [m] (rotor), f_c [N]; omega [rad/s], phi [rad], eccentricity, c_r, c_m [m], window [s]
+    (the end window of the response vector). The orbit axes span orbit_limit(x, y, c_m)."""
     t, x, y, f_c = map(np.asarray, (t, x, y, f_c))
-    fig, (ax_a, ax_b, ax_c) = plt.subplots(1, 3, figsize=(15, 4.8), gridspec_kw={"width_ratios": [1, 1, 1.6]})
+    fig, (ax_a, ax_b, ax_c) = subplots(1, 3, figsize=(15, 4.8), gridspec_kw={"width_ratios": [1, 1, 1.6]})
     circle = np.linspace(0, 2 * math.pi, 361)
+    lim = orbit_limit(x, y, c_m) * MM
     for ax in (ax_a, ax_b):
         for radius, style, label in ((c_r, "k--", "c_r"), (c_m, "r:", "c_m")):
             ax.plot(radius * MM * np.cos(circle), radius * MM * np.sin(circle), style, lw=1, label=label)
         ax.set_aspect("equal")
-        ax.set_xlim(-c_m * MM * 1.1, c_m * MM * 1.1)
-        ax.set_ylim(-c_m * MM * 1.1, c_m * MM * 1.1)
+        ax.set_xlim(-lim, lim)
+        ax.set_ylim(-lim, lim)
     ax_a.plot(x * MM, y * MM, lw=0.6)
     ax_a.set(xlabel="x_r [mm]", ylabel="y_r [mm]", title="(a) fixed frame")
     u, v = to_rotating(t, x, y, omega)
@@ -50,33 +76,44 @@ def touchdown_figure(t, x, y, f_c, *, omega: float, phi: float, eccentricity: fl
     return fig
 
 
-def flash_figure(profiles, title: str = "Surface temperature rise around the contact zone", labels=None):
+def flash_figure(profiles, title: str = "Surface temperature rise around the contact zone", labels=None) -> Figure:
     """Figure 5: temperature rise [K] over s/a for several (f_c [N], s_over_a, rise [K]) profiles; legend
-    entries "f_c = ... kN", after ``labels`` (e.g. the bag each force comes from) when given."""
-    fig, ax = plt.subplots(figsize=(7, 4.5))
+    entries "f_c = ... kN", after ``labels`` (e.g. the bag each force comes from) when given. Profiles
+    whose forces agree to 4 significant figures (the legend's precision) are one curve, its legend entry
+    naming all their labels; the others differ in line style and width, so that near-equal forces
+    (15.28 and 15.23 kN) stay visible."""
+    curves: dict[str, tuple] = {}
     for i, (f_c, s_over_a, rise) in enumerate(profiles):
-        prefix = f"{labels[i]}: " if labels else ""
-        ax.plot(s_over_a, rise, label=f"{prefix}f_c = {f_c / 1e3:.4g} kN")
+        key = f"{f_c / 1e3:.4g}"
+        if key not in curves:
+            curves[key] = (s_over_a, rise, [])
+        if labels:
+            curves[key][2].append(str(labels[i]))
+    fig, ax = subplots(figsize=(7, 4.5))
+    for i, (key, (s_over_a, rise, names)) in enumerate(curves.items()):
+        prefix = f"{', '.join(names)}: " if names else ""
+        ax.plot(s_over_a, rise, ls=LINESTYLES[i % len(LINESTYLES)], lw=max(1.0, 2.8 - 0.6 * i),
+                label=f"{prefix}f_c = {key} kN")
     ax.set(xlabel="s/a", ylabel="temperature rise [K]", title=title, xlim=(-1, 1))
     ax.grid(alpha=0.3)
-    ax.legend()
+    ax.legend(fontsize=8)
     fig.tight_layout()
     return fig
 
 
-def save(fig, path) -> None:
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-
-
-def contact_overlay_figure(series, title: str = "Contact force"):
-    """Figure 4 style: contact force [kN] against time for several runs, ``series`` of (label, t [s], f_c [N])."""
-    fig, ax = plt.subplots(figsize=(10, 4.5))
-    for label, t, f_c in series:
-        ax.plot(np.asarray(t), np.asarray(f_c) / 1e3, lw=0.7, label=label)
-    ax.set(xlabel="t [s]", ylabel="contact force f_c [kN]", title=title)
-    ax.grid(alpha=0.3)
-    if series:
-        ax.legend(fontsize=8)
+def contact_overlay_figure(series, title: str = "Contact force") -> Figure:
+    """Figure 4 style: contact force [kN] against time [s], one panel per run (stacked, a shared time
+    axis, each panel its own force scale, as the paper's separate panels), ``series`` of (label, t [s],
+    f_c [N]). 10 in wide, 1.7 in per panel and at least 4.5 in high."""
+    n = max(1, len(series))
+    fig, axes = subplots(n, 1, figsize=(10, max(4.5, 1.1 + 1.7 * n)), sharex=True, squeeze=False)
+    axes = axes[:, 0]
+    for ax, (label, t, f_c) in zip(axes, series):
+        ax.plot(np.asarray(t), np.asarray(f_c) / 1e3, lw=0.7)
+        ax.set_ylabel("f_c [kN]")
+        ax.set_title(label, fontsize=9, loc="left")
+        ax.grid(alpha=0.3)
+    axes[-1].set_xlabel("t [s]")
+    fig.suptitle(title)
     fig.tight_layout()
     return fig

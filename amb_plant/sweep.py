@@ -69,9 +69,9 @@ class SweepResult:
     def plot(self, path: str | Path) -> None:
         from matplotlib.colors import BoundaryNorm, ListedColormap
 
-        from .plots import plt, save
+        from .plots import save, subplots
 
-        fig, (ax_o, ax_f) = plt.subplots(2, 1, figsize=(11, 2.2 + 1.2 * len(self.speeds)), sharex=True)
+        fig, (ax_o, ax_f) = subplots(2, 1, figsize=(11, 2.2 + 1.2 * len(self.speeds)), sharex=True)
         extent = _extent(self.betas), _extent(self.speeds)
         cmap = ListedColormap(["#4caf50", "#2196f3", "#f44336", "#ff9800"])
         img = ax_o.imshow(self.grid("outcome"), origin="lower", aspect="auto", cmap=cmap,
