@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import argparse
-import json
+import os
 import sys
 from pathlib import Path
 
@@ -11,9 +11,12 @@ from .analysis import add_parser as add_analyze_parser
 from .bag import BagError
 from .events import OUTCOMES
 from .exitcodes import CONTROLLER_LOST, FAILED, INTERRUPTED, OK
+from .jsonio import dumps
 from .params import SCHEMA, Config, ParameterError
 
 DEFAULT_CONFIG = Path(__file__).resolve().parent.parent / "config" / "case_study.yaml"
+END_CODES = {"completed": OK, "interrupted": INTERRUPTED, "diverged": FAILED}  # amb sim's exit code by summary end
+NODES = ("plant", "controller")
 
 
 def _config(args) -> Config:
@@ -31,6 +34,35 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
 
 
+def warn(text: str) -> None:
+    print(f"amb: warning: {text}", file=sys.stderr)
+
+
+def check_output(path: Path | None, option: str, suffixes: tuple[str, ...]) -> None:
+    """Before a run: ``path`` has an allowed suffix and can be written (its directory exists and is writable)."""
+    if path is None:
+        return
+    if path.suffix.lower() not in suffixes:
+        raise ParameterError(f"{option} {str(path)!r}: allowed suffixes {', '.join(suffixes)}")
+    folder = path.parent
+    if not folder.is_dir():
+        raise ParameterError(f"{option} {str(path)!r}: directory {str(folder)!r} does not exist")
+    if path.is_dir() or not os.access(folder, os.W_OK) or (path.exists() and not os.access(path, os.W_OK)):
+        raise ParameterError(f"{option} {str(path)!r}: not a writable file")
+
+
+def figure_suffixes() -> tuple[str, ...]:
+    """File types matplotlib can write (.png, .pdf, .svg, ...)."""
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    return tuple(sorted("." + k for k in FigureCanvasBase.get_supported_filetypes()))
+
+
+def plot_title(cfg: Config, args) -> str:
+    """The headless figure's title: incidence, speed and every --set override."""
+    return ", ".join([f"beta = {cfg['beta']:g} deg, V = {cfg['V']:g} m/s", *(args.set or [])])
+
+
 def _print_table(d: dict) -> None:
     width = max(map(len, d))
     for k, v in d.items():
@@ -38,33 +70,47 @@ def _print_table(d: dict) -> None:
 
 
 def cmd_sim(args) -> int:
-    from .simulator import simulate
+    """Run, then write figure and file, print the summary; exit code from its ``end`` (END_CODES)."""
+    from .simulator import pre_run_notes, simulate
 
     cfg = _config(args)
+    check_output(args.out, "--out", (".npz", ".csv"))
+    if args.plot:
+        check_output(args.plot, "--plot", figure_suffixes())
+    said = [*cfg.notes, *pre_run_notes(cfg)]
+    for line in said:
+        warn(line)
     result = simulate(cfg, progress=sys.stderr.isatty())
     summary = result.summary()
+    for line in summary["warnings"]:
+        if line not in said:
+            warn(line)
     if args.plot:
-        result.plot(args.plot, title=f"beta = {cfg['beta']:g} deg, V = {cfg['V']:g} m/s")
+        result.plot(args.plot, title=plot_title(cfg, args))
     if args.out:
         result.save(args.out)
     if args.json:
-        print(json.dumps({**summary, "episodes": result.episode_list()}))
+        print(dumps({**summary, "episodes": result.episode_list()}))
     else:
-        _print_table(summary)
-    return 0
+        _print_table({k: v for k, v in summary.items() if k != "warnings"})
+    return END_CODES[summary["end"]]
 
 
 def cmd_flash(args) -> int:
     from .thermal import flash_temperature
 
     cfg = _config(args)
+    if args.plot:
+        check_output(args.plot, "--plot", figure_suffixes())
+    for line in cfg.notes:
+        warn(line)
     res = flash_temperature(cfg)
     if args.plot:
         from .plots import flash_figure, save
 
         save(flash_figure([(res.f_c, res.s_over_a, res.temperature_rise_K)]), args.plot)
     if args.json:
-        print(json.dumps(res.as_dict()))
+        print(dumps(res.as_dict()))
     else:
         _print_table({k: v for k, v in res.as_dict().items() if not isinstance(v, list)})
     return 0
@@ -78,25 +124,34 @@ def cmd_sweep(args) -> int:
     speeds = parse_grid(args.V, "V") if args.V else [cfg["V"]]
     if args.jobs is not None and args.jobs < 1:
         raise ParameterError(f"--jobs {args.jobs}: allowed an integer >= 1")
+    from .preflight import check
+
+    for line in [*cfg.notes, *check(cfg)]:
+        warn(line)
     result = sweep(cfg, betas, speeds, jobs=args.jobs, progress=not args.json)
     js, png = result.save(args.out)
     counts = {o: sum(p["outcome"] == o for p in result.points) for o in OUTCOMES}
     if args.json:
-        print(json.dumps({"complete": result.complete, "points": len(result.points), "outcomes": counts,
-                          "json": str(js), "figure": str(png)}))
+        print(dumps({"complete": result.complete, "points": len(result.points), "outcomes": counts,
+                     "json": str(js), "figure": str(png)}))
     else:
         print(f"{len(result.points)} runs{'' if result.complete else ' (interrupted)'}: "
               + ", ".join(f"{k} {v}" for k, v in counts.items()) + f"\nwrote {js} and {png}")
-    return 0 if result.complete else 130
+    return 0 if result.complete else INTERRUPTED
 
 
-def cmd_node(args) -> int:
-    """Run the plant or controller node; arguments after the node name go to ROS (--ros-args ...)."""
-    if args.command == "plant":
+def run_node(name: str, ros_args: list[str]) -> int:
+    """Run the plant or controller node with ``ros_args`` (everything after the node name, untouched; a
+    leading ``--`` is dropped, so ``amb plant -- --ros-args ...`` works too)."""
+    if name == "plant":
         from .nodes.plant_node import main as node_main
     else:
         from .nodes.controller_node import main as node_main
-    return node_main([f"amb {args.command}", *args.ros_args])
+    return node_main([f"amb {name}", *ros_args[ros_args[:1] == ["--"]:]])
+
+
+def cmd_node(args) -> int:
+    return run_node(args.command, args.ros_args)
 
 
 def cmd_experiment(args) -> int:
@@ -204,6 +259,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv[:1] and argv[0] in NODES and argv[1:] not in (["-h"], ["--help"]):
+        return run_node(argv[0], argv[1:])  # argparse would take the node's --ros-args for its own options
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import os
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
@@ -12,6 +11,7 @@ import numpy as np
 from tqdm import tqdm
 
 from .events import OUTCOMES
+from .jsonio import dumps
 from .params import Config, ParameterError
 from .simulator import simulate
 
@@ -60,8 +60,8 @@ class SweepResult:
         out_dir.mkdir(parents=True, exist_ok=True)
         js = out_dir / "sweep.json"
         pts = sorted(self.points, key=lambda p: (p["V_m_s"], p["beta_deg"]))
-        js.write_text(json.dumps({"complete": self.complete, "beta_deg": self.betas, "V_m_s": self.speeds,
-                                  "points": pts}, indent=1))
+        js.write_text(dumps({"complete": self.complete, "beta_deg": self.betas, "V_m_s": self.speeds,
+                             "points": pts}, indent=1))
         png = out_dir / "sweep.png"
         self.plot(png)
         return js, png
@@ -73,7 +73,7 @@ class SweepResult:
 
         fig, (ax_o, ax_f) = subplots(2, 1, figsize=(11, 2.2 + 1.2 * len(self.speeds)), sharex=True)
         extent = _extent(self.betas), _extent(self.speeds)
-        cmap = ListedColormap(["#4caf50", "#2196f3", "#f44336", "#ff9800"])
+        cmap = ListedColormap(["#4caf50", "#2196f3", "#f44336", "#ff9800", "#9e9e9e"])  # OUTCOMES order
         img = ax_o.imshow(self.grid("outcome"), origin="lower", aspect="auto", cmap=cmap,
                           norm=BoundaryNorm(np.arange(-0.5, len(OUTCOMES)), cmap.N), extent=(*extent[0], *extent[1]))
         bar = fig.colorbar(img, ax=ax_o, ticks=range(len(OUTCOMES)))

@@ -1,15 +1,18 @@
 """The amb command line, run as a user would."""
 
 import json
+import signal
 import subprocess
 import sys
+import time
 
 import numpy as np
 import pytest
 
 SIM_KEYS = {"peak_contact_force_N", "steady_contact_force_N", "contact_episodes", "in_contact_at_end", "outcome",
             "phase_lag_deg", "orbit_radius_m", "max_displacement_m", "ticks", "sim_time_s", "wall_time_s",
-            "realtime_factor"}
+            "realtime_factor", "diverged_at_s", "beyond_amb_clearance", "beyond_contact_law", "warnings", "end",
+            "controller_law"}
 FLASH_KEYS = {"s_over_a", "temperature_rise_K", "max_rise_K", "max_at_s_over_a", "half_length_m", "peclet_bearing",
               "partition"}
 
@@ -32,7 +35,7 @@ def test_sim_json_plot_and_out(tmp_path):
     data = np.load(npz)
     assert len(data["t"]) == 2000 and np.max(data["f_peak"]) == pytest.approx(out["peak_contact_force_N"])
     amb("sim", "--duration", "0.01", "--set", "sim.window=0.01", "--out", str(csv))
-    assert csv.read_text().splitlines()[0].startswith("t,x_r,y_r")
+    assert csv.read_text().splitlines()[0].startswith("t [s],x_r [m],y_r [m],vx_r [m/s]")
 
 
 @pytest.mark.parametrize("args, words", [
@@ -40,6 +43,13 @@ def test_sim_json_plot_and_out(tmp_path):
     (("sim", "--set", "frobnicate=2"), ["frobnicate"]),
     (("sim", "--config", "/nonexistent.yaml"), ["/nonexistent.yaml", "does not exist"]),
     (("sweep", "--beta", "10:0:5"), ["--beta", "10:0:5"]),
+    (("sim", "--set", "m_r=true"), ["rotor.mass", "True"]),
+    (("sim", "--set", "c_b=1e9"), ["625000", "substeps"]),
+    # paths are checked before the run: a 1000 s run with a bad path fails at once (well inside the timeout)
+    (("sim", "--duration", "1000", "--out", "/nonexistent/x.npz"), ["--out", "/nonexistent"]),
+    (("sim", "--duration", "1000", "--out", "x.txt"), ["--out", ".npz, .csv"]),
+    (("sim", "--duration", "1000", "--plot", "x.png.gz"), ["--plot", ".png"]),
+    (("flash", "--plot", "/nonexistent/x.png"), ["--plot", "/nonexistent"]),
 ])
 def test_bad_input_is_one_line_naming_the_problem(args, words):
     proc = amb(*args, check=False)
@@ -50,8 +60,75 @@ def test_bad_input_is_one_line_naming_the_problem(args, words):
         assert w in lines[0]
 
 
+def strict_json(text: str):
+    return json.loads(text, parse_constant=lambda c: pytest.fail(f"non-standard JSON literal {c}"))
+
+
+def test_a_diverged_run_exits_3_with_standard_json():
+    # one RK4 substep per 100 us tick: h |lambda| = 7.2 for the bearing on its mount (test_guards)
+    proc = amb("sim", "--set", "sim.substeps=1", "--json", check=False)
+    assert proc.returncode == 3
+    out = strict_json(proc.stdout)
+    assert out["outcome"] == "diverged" and out["end"] == "diverged" and out["diverged_at_s"] > 0
+    lines = proc.stderr.strip().splitlines()
+    assert all(line.startswith("amb: warning: ") for line in lines) and any("diverged" in line for line in lines)
+    assert any("sim.substeps = 1" in line for line in lines)
+
+
+def test_short_run_clamps_the_window_and_says_so():
+    proc = amb("sim", "--duration", "0.05", "--json")
+    assert strict_json(proc.stdout)["end"] == "completed"
+    assert proc.stderr.startswith("amb: warning: sim.window = 0.1 s") and len(proc.stderr.splitlines()) == 1
+
+
+def test_ctrl_c_keeps_the_summary_and_exits_130():
+    # harmonic on: the law runs interpreted, ~10 s of logical time takes minutes; the sim.substeps warning
+    # (7 < 8, still stable) is printed just before the run starts
+    proc = subprocess.Popen([sys.executable, "-m", "amb_plant.cli", "sim", "--json", "--duration", "10",
+                             "--set", "controller.harmonic=true", "--set", "sim.substeps=7"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert "sim.substeps = 7" in proc.stderr.readline()
+    time.sleep(1.0)
+    proc.send_signal(signal.SIGINT)
+    out, _ = proc.communicate(timeout=60)
+    assert proc.returncode == 130
+    summary = strict_json(out)
+    assert summary["end"] == "interrupted" and 0 < summary["ticks"] < 100_000
+    assert summary["controller_law"] == "pid+harmonic"
+
+
+def test_plot_title_names_the_overrides(monkeypatch, tmp_path):
+    from amb_plant import cli
+    from amb_plant.results import SimResult
+
+    titles = []
+    monkeypatch.setattr(SimResult, "plot", lambda self, path, title="": titles.append(title))
+    assert cli.main(["sim", "--duration", "0.01", "--set", "sim.window=0.01", "--set", "k_b=3e8",
+                     "--plot", str(tmp_path / "f.png")]) == 0
+    assert titles and "k_b=3e8" in titles[0] and "sim.window=0.01" in titles[0] and "beta = 135 deg" in titles[0]
+
+
+@pytest.mark.parametrize("argv", [["plant", "--ros-args", "-p", "mode:=realtime"],
+                                  ["controller", "--ros-args", "-p", "k_b:=3e8", "-r", "__ns:=/a"],
+                                  ["plant", "--", "--ros-args", "-p", "mode:=realtime"]])
+def test_node_commands_pass_the_readme_ros_args_untouched(monkeypatch, argv):
+    """README: ``amb plant --ros-args -p key:=value``; argparse used to stop at --ros-args."""
+    import types
+
+    from amb_plant import cli
+
+    seen = []
+    for name in ("plant_node", "controller_node"):
+        fake = types.ModuleType(f"amb_plant.nodes.{name}")
+        fake.main = lambda args, name=name: seen.append((name, args)) or 0
+        monkeypatch.setitem(sys.modules, f"amb_plant.nodes.{name}", fake)
+    assert cli.main(argv) == 0
+    ros = argv[2:] if argv[1] == "--" else argv[1:]
+    assert seen == [(f"{argv[0]}_node", [f"amb {argv[0]}", *ros])]
+
+
 def test_flash_json():
-    out = json.loads(amb("flash", "--set", "f_c=15000", "--set", "flash.points=41", "--json").stdout)
+    out = strict_json(amb("flash", "--set", "f_c=15000", "--set", "flash.points=41", "--json").stdout)
     assert FLASH_KEYS <= out.keys()
     assert len(out["s_over_a"]) == len(out["temperature_rise_K"]) == 41
     assert out["max_rise_K"] == pytest.approx(max(out["temperature_rise_K"]))

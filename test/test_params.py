@@ -48,3 +48,36 @@ def test_bad_values_name_the_key_value_and_range(item, words):
 def test_missing_config_file_is_a_clear_error(tmp_path):
     with pytest.raises(ParameterError, match="does not exist"):
         Config.load(tmp_path / "nope.yaml")
+
+
+@pytest.mark.parametrize("item, key", [("m_r=true", "rotor.mass"), ("controller.delay_samples=false", "delay_samples"),
+                                       ("m_r=yes", "rotor.mass")])
+def test_booleans_are_not_numbers(item, key):
+    # Python counts True as 1: without the check m_r=true ran with a 1 kg rotor
+    with pytest.raises(ParameterError, match=f"{key}.*True|{key}.*False"):
+        Config.load(CASE, [item])
+    assert Config.load(CASE, ["controller.harmonic=true"])["controller.harmonic"] is True
+
+
+@pytest.mark.parametrize("content", [b"rotor: {mass: [1,\n", b"rotor:\n  mass: 1\n mass: 2\n", b"\x7fELF\x02\x01\xd0\xff\x00"])
+def test_malformed_or_binary_yaml_is_one_line_naming_the_file(tmp_path, content):
+    path = tmp_path / "bad.yaml"
+    path.write_bytes(content)
+    with pytest.raises(ParameterError) as err:
+        Config.load(path)
+    text = str(err.value)
+    assert "\n" not in text and str(path) in text and "YAML" in text
+
+
+def test_malformed_set_value_is_one_line():
+    with pytest.raises(ParameterError, match=r"--set 'k_b=\['.*YAML"):
+        Config.load(CASE, ["k_b=["])
+
+
+def test_window_longer_than_the_run_is_clamped_with_a_note():
+    cfg = Config.load(CASE, ["sim.duration=0.05"])
+    assert cfg["sim.window"] == 0.05
+    assert len(cfg.notes) == 1 and "sim.window" in cfg.notes[0] and "0.05" in cfg.notes[0]
+    longer = cfg.with_values({"sim.duration": 1.0})  # the asked window comes back once it fits
+    assert longer["sim.window"] == 0.1 and longer.notes == ()
+    assert Config.load(CASE).notes == ()
