@@ -4,8 +4,8 @@ State vector s [m, m/s]: rotor x, y, vx, vy, then auxiliary bearing x, y, vx, vy
 to the housing). Within a tick the control voltages are held (zero-order hold) and the state is advanced
 by ``n_sub`` classical RK4 substeps. The stiff part is the bearing mass: on its mount it is over-damped
 with time constants 14 and 36 us, and between contact and mount it rings near 16 kHz, so one explicit
-step of 100 us is unstable; 16 substeps of 6.25 us keep |h lambda| < 0.7, where RK4 is accurate.
-Convergence with the substep is tested (test/test_convergence.py).
+step of 100 us is unstable; plant.auto_substeps keeps |h lambda| <= 1.6 (8 substeps of 12.5 us).
+Convergence with the substep is tested (test/test_case_study.py).
 
 Forces on the rotor: eq 6 per axis, Hertz contact (eq 3) along the normal n from bearing to rotor
 centre, Coulomb friction mu f_c against the slip velocity of the rotor surface over the bearing at the

@@ -150,7 +150,7 @@ SCHEMA: tuple[Param, ...] = (
     P("sim.duration", 0.6, "s", hi=1e6, doc="simulated time", **_POS),
     P("sim.rate_hz", 10000.0, "Hz", lo=100.0, hi=1e6, doc="logical tick rate (controller sample rate)"),
     P("sim.substeps", 0, "", lo=0, hi=10000, doc="RK4 substeps per tick (0 = automatic, see amb_plant.plant.auto_substeps)", kind=int),
-    P("sim.window", 0.1, "s", hi=1e6, doc="end window for steady values and the outcome", **_POS),
+    P("sim.window", 0.1, "s", hi=1e6, doc="end window for steady values and the outcome (clamped to sim.duration)", **_POS),
     # flash temperature, eqs 10-11
     P("flash.f_c", 15000.0, "N", hi=1e7, doc="steady normal contact force", symbol="f_c", **_POS),
     P("flash.omega_c", 0.0, "rad/s", lo=0.0, hi=1e6, doc="angular slip speed (0 = use |rotor.speed|)"),
