@@ -1,6 +1,8 @@
 """rosbag2 writing and reading without ROS (amb_plant.bag)."""
 
+import errno
 import math
+import os
 
 import numpy as np
 import pytest
@@ -141,3 +143,75 @@ def test_keyboard_interrupt_mid_write_leaves_a_readable_bag(tmp_path, storage):
     assert _meta(path)["message_count"] == 23457
     got = [m.msg.position[0] for m in read_bag(path)]
     assert got == list(range(23457))
+
+
+def test_force_replaces_a_bag_and_nothing_else(tmp_path, monkeypatch):
+    other = tmp_path / "d"
+    (other / "sub").mkdir(parents=True)
+    (other / "a.txt").write_text("x")
+    plain = tmp_path / "file.txt"
+    plain.write_text("y")
+    with BagWriter(tmp_path / "real") as bag:
+        bag.write_msg(I.CONTACT, 0, vector3_stamped(0, 1.0, 2.0, 0.0))
+    link = tmp_path / "link"
+    link.symlink_to(tmp_path / "real")
+    for path, words in ((other, "holds 'a.txt'"), (plain, "not a directory"), (link, "symbolic link")):
+        with pytest.raises(BagError) as err:
+            BagWriter(path, force=True)
+        msg = str(err.value)
+        assert msg.startswith(f"bag {str(path)!r}") and words in msg and "\n" not in msg
+    assert (other / "a.txt").read_text() == "x" and (other / "sub").is_dir() and plain.read_text() == "y"
+    assert link.is_symlink() and _meta(tmp_path / "real")["message_count"] == 1
+    empty = tmp_path / "cwd"
+    empty.mkdir()
+    monkeypatch.chdir(empty)
+    with pytest.raises(BagError, match="working directory"):
+        BagWriter(".", force=True)  # amb experiment --bag . --force
+    assert empty.is_dir()
+    crashed = tmp_path / "crashed"  # a killed sqlite3 recording: storage and journal, no metadata.yaml
+    crashed.mkdir()
+    (crashed / "crashed.db3").write_bytes(b"")
+    (crashed / "crashed.db3-journal").write_bytes(b"")
+    with BagWriter(crashed, force=True) as bag:
+        bag.write_msg(I.CONTACT, 0, vector3_stamped(0, 1.0, 2.0, 0.0))
+    assert sorted(p.name for p in crashed.iterdir()) == ["crashed.mcap", "metadata.yaml"]
+
+
+@pytest.mark.parametrize("storage", ["mcap", "sqlite3"])
+def test_a_failed_write_is_one_line_and_close_keeps_what_was_written(tmp_path, monkeypatch, storage):
+    path = tmp_path / "bag"
+    bag = BagWriter(path, storage=storage)
+    real, done = bag._writer.write, []
+
+    def write(conn, t_ns, data):  # the disk fills after 500 messages
+        if len(done) == 500:
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        real(conn, t_ns, data)
+        done.append(t_ns)
+
+    monkeypatch.setattr(bag._writer, "write", write)
+    for k in range(501):
+        try:
+            bag.write_msg(I.CONTACT, I.stamp_ns(k, 1e4), vector3_stamped(I.stamp_ns(k, 1e4), k, 0.0, 0.0))
+        except BagError as exc:
+            assert k == 500 and str(exc) == f"bag {str(path)!r} write failed: No space left on device"
+    assert len(done) == 500
+    bag.close()
+    assert _meta(path)["message_count"] == 500
+    assert [m.msg.vector.x for m in read_bag(path)] == list(range(500))
+
+
+def test_sqlite3_bags_are_committed_while_written(tmp_path, monkeypatch):
+    import sqlite3
+
+    monkeypatch.setattr("amb_plant.bag.SQLITE_COMMIT_PERIOD", 0.0)  # commit after every write
+    path = tmp_path / "bag"
+    bag = BagWriter(path, storage="sqlite3")
+    for k in range(10):
+        bag.write_msg(I.CONTACT, I.stamp_ns(k, 1e4), vector3_stamped(I.stamp_ns(k, 1e4), k, 0.0, 0.0))
+    # a second connection sees only committed rows
+    db = sqlite3.connect(path / "bag.db3")
+    assert db.execute("SELECT count(*) FROM messages").fetchone() == (10,)
+    assert db.execute("SELECT name FROM topics").fetchall() == [(I.CONTACT,)]
+    db.close()
+    bag.close()
