@@ -8,7 +8,7 @@ import matplotlib.image as mpimg
 import numpy as np
 import pytest
 
-from amb_plant import Config, simulate
+from amb_plant import Config, kernel as K, simulate
 from amb_plant.analysis import TRACE_POINTS, add_parser, analyze, analyze_bag
 from amb_plant.plant import auto_substeps
 from amb_plant.bag import BagError, BagReader, BagWriter, write_result_bag
@@ -212,3 +212,43 @@ def test_bag_without_messages_is_an_error(tmp_path):
         bag.topic("/amb/state")
     with pytest.raises(BagError, match="no messages"):
         analyze_bag(path)
+
+
+def test_non_finite_positions_are_skipped_counted_and_warned(case, tmp_path, capsys):
+    rec = case.rec.copy()
+    cols = {n: i for i, n in enumerate(K.REC_COLUMNS)}
+    rec[2400:2410, cols["x_r"]] = np.nan  # in the end window (0.2 .. 0.25 s)
+    rec[100:105, cols["y_b"]] = np.inf
+    bad = SimResult(case.cfg, rec, case.episodes, case.episode_count, case.in_contact_at_end, 1.0)
+    path = write_result_bag(bad, tmp_path / "nan")
+    assert _amb(["analyze", str(path), "--out", str(tmp_path / "o"), "--json"]) == 0
+    out, err = capsys.readouterr()
+    d = json.loads(out)["bags"]["nan"]
+    assert d["non_finite_samples"] == {"contact": 0, "state": 15}
+    lines = err.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("amb: warning: ") and "skipped 15 messages" in lines[0]
+    s, want = d["summary"], case.summary()
+    finite = np.isfinite(rec[:, [cols["x_r"], cols["y_r"], cols["x_b"], cols["y_b"]]]).all(axis=1)
+    end = finite & (case["t"] >= 0.2)  # the end window's finite rows
+    assert s["outcome"] == want["outcome"] == "forward rub"
+    assert s["max_displacement_m"] == np.max(np.hypot(rec[finite, cols["x_r"]], rec[finite, cols["y_r"]]))
+    assert s["orbit_radius_m"] == pytest.approx(np.mean(np.hypot(rec[end, cols["x_r"]], rec[end, cols["y_r"]])),
+                                                rel=1e-12)
+    assert s["phase_lag_deg"] == pytest.approx(want["phase_lag_deg"], abs=0.5)
+    assert s["ticks"] == 2500 and s["peak_contact_force_N"] == want["peak_contact_force_N"]
+
+
+def test_repeated_topics_options_all_apply(case, case_bag, tmp_path, capsys):
+    path = tmp_path / "foreign"
+    names = {"/amb/contact": "/rig/contact_force", "/amb/state": "/rig/joint_states"}
+    with BagReader(case_bag) as src, BagWriter(path) as dst:
+        for name in names:
+            dst.topic(names[name], src.topics[name].msgtype)
+        for m in src.messages(list(names), raw=True):
+            dst.write(names[m.topic], m.log_time_ns, m.msg)
+    for argv in (["--topics", "contact=/rig/contact_force", "--topics", "state=/rig/joint_states"],
+                 ["--topics", "contact=/rig/contact_force", "state=/rig/joint_states"]):
+        assert _amb(["analyze", str(path), "--out", str(tmp_path / "o"), "--json"] + argv) == 0, capsys.readouterr()
+        got = json.loads(capsys.readouterr().out)["bags"]["foreign"]
+        assert got["topics"] == {"contact": "/rig/contact_force", "state": "/rig/joint_states"}
+        assert got["summary"]["peak_contact_force_N"] == case.summary()["peak_contact_force_N"]

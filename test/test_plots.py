@@ -1,0 +1,67 @@
+"""Figures (amb_plant.plots): no pyplot and no backend chosen at import; axes that hold their data."""
+
+import math
+import os
+import subprocess
+import sys
+
+import numpy as np
+
+from amb_plant.plots import contact_overlay_figure, flash_figure, touchdown_figure
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+C_M, C_R = 0.8e-3, 0.5e-3  # case study clearances [m]
+
+
+def test_import_neither_loads_pyplot_nor_chooses_a_backend():
+    code = ("import sys, matplotlib, amb_plant.plots; "
+            "print('matplotlib.pyplot' in sys.modules, matplotlib.get_backend())")
+    env = {**os.environ, "MPLBACKEND": "svg"}  # the user's choice (a notebook's, say) must survive the import
+    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env, capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["False", "svg"]
+
+
+def _orbit(radius, omega=1000.0, n=4000):
+    t = np.arange(n) * 1e-4
+    return t, radius * np.cos(omega * t), radius * np.sin(omega * t)
+
+
+def test_orbit_axes_contain_an_orbit_beyond_the_clearance():
+    for radius in (1.34e-3, 0.1e-3):  # the k_b = 3e8 whirl (README), a free orbit inside c_r
+        t, x, y = _orbit(radius)
+        fig = touchdown_figure(t, x, y, np.zeros_like(t), omega=1000.0, phi=0.0, eccentricity=1e-4, c_r=C_R,
+                               c_m=C_M, window=0.05)
+        ax_a, ax_b, _ = fig.axes
+        for ax in (ax_a, ax_b):
+            for lo, hi in (ax.get_xlim(), ax.get_ylim()):
+                assert lo <= -radius * 1e3 and hi >= radius * 1e3  # the orbit [mm] is inside
+                assert lo <= -C_M * 1e3 and hi >= C_M * 1e3       # and so is the c_m circle
+                assert math.isclose(hi, 1.1e3 * max(radius, C_M))  # no wider than needed
+
+
+def test_figure4_has_a_panel_and_a_force_scale_per_run():
+    t = np.arange(3000) * 1e-4
+    bounce = 40e3 * np.abs(np.sin(300 * t))
+    series = [("beta = 135", t, bounce), ("k_b = 3e8", t, np.minimum(204e3, 4e6 * t)),
+              ("c_b = 2e4", t, 0.9 * bounce), ("beta = -135", t, 0.95 * bounce)]
+    fig = contact_overlay_figure(series)
+    assert len(fig.axes) == 4
+    for ax, (label, _, f) in zip(fig.axes, series):
+        lo, hi = ax.get_ylim()
+        assert ax.get_title(loc="left") == label
+        assert lo <= 0 and f.max() / 1e3 <= hi < 1.5 * f.max() / 1e3  # its own scale: 40 kN not squashed by 204
+        assert ax.get_xlim() == fig.axes[0].get_xlim()                # one time axis
+
+
+def test_figure5_merges_equal_forces_and_names_every_bag():
+    s = np.linspace(-1, 1, 50)
+    profiles = [(15277.13, s, 180 * (s + 1)), (203745.0, s, 1300 * (s + 1)), (15277.15, s, 180 * (s + 1)),
+                (15226.7, s, 179 * (s + 1))]
+    fig = flash_figure(profiles, labels=["beta135", "kb3e8", "beta-135", "c_b2e4"])
+    (ax,) = fig.axes
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert labels == ["beta135, beta-135: f_c = 15.28 kN", "kb3e8: f_c = 203.7 kN", "c_b2e4: f_c = 15.23 kN"]
+    lines = ax.get_lines()
+    assert len(lines) == 3
+    styles = {(ln.get_linestyle(), ln.get_linewidth()) for ln in lines}
+    assert len(styles) == 3  # 15.28 and 15.23 kN lie on top of each other: told apart by style
