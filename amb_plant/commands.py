@@ -130,12 +130,14 @@ class CommandProtocol:
                 self.resync = False
         return answer
 
-    def missing(self, k: int) -> tuple[float, float] | None:
+    def missing(self, k: int, waited: bool = True) -> tuple[float, float] | None:
         """Lockstep: no answer to sample k in time. Counts it, marks the controller lost and returns the
-        policy's command (None for ``stop``)."""
+        policy's command (None for ``stop``). ``waited``: the plant waited the timeout for it (so a
+        resynchronisation attempt, if any, failed); False while lost and not waiting."""
         self._consume(k)
         self.counts["missing_commands"] += 1
-        self.resync = False
+        if waited:
+            self.resync = False
         if not self.lost:
             self.losses.append(Loss(k))
         self.losses[-1].ticks += 1

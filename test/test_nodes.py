@@ -8,6 +8,7 @@ import pytest
 from std_srvs.srv import SetBool, Trigger
 
 from amb_plant import Config, simulate
+from amb_plant.interface import stamp_ns
 from amb_plant.nodes.experiment import run_experiment
 from rostest import log_of, read_json, wait_exit
 
@@ -92,7 +93,7 @@ def test_bad_commands_are_rejected_and_counted(procs, client, tmp_path):
     from geometry_msgs.msg import Vector3Stamped
     from sensor_msgs.msg import JointState
 
-    from amb_plant.nodes.plant_node import RELIABLE
+    from amb_plant.nodes.runtime import RELIABLE
 
     summary = tmp_path / "summary.json"
     plant = procs.node("plant", {**QUIET, "sim.duration": 0.05, "sim.window": 0.01, "exit_at_end": True,
@@ -108,14 +109,20 @@ def test_bad_commands_are_rejected_and_counted(procs, client, tmp_path):
         cmd.vector.x = math.nan if k == 10 else 1000.0 if k == 20 else 0.0
         pub.publish(cmd)
         if k == 30:
-            pub.publish(cmd)    # answered twice: the second is late
+            pub.publish(cmd)    # answered twice: the second is a duplicate
+        if k == 40:             # a command for the next sample, before it is published (issue 8.2)
+            early = Vector3Stamped()
+            early.header.stamp.sec, early.header.stamp.nanosec = divmod(stamp_ns(k + 1, 10_000.0), 10**9)
+            early.vector.x = 10.0
+            pub.publish(early)
 
     client.node.create_subscription(JointState, "amb/sensor", answer, RELIABLE)
     client.spin_until(lambda: plant.poll() is not None, 60.0, "the plant to finish")
     s = read_json(summary)
     assert s["end"] == "completed" and s["ticks"] == 500
-    assert s["rejected_commands"] == 1 and s["clamped_commands"] == 1 and s["late_commands"] == 1
-    assert s["missing_commands"] == 0
+    assert s["rejected_commands"] == 2 and s["clamped_commands"] == 1 and s["duplicate_commands"] == 1
+    assert s["late_commands"] == 0 and s["missing_commands"] == 0 and s["commands"] == 502
+    assert s["interference"] is True    # a duplicate answer is reported as a possible second controller
 
 
 def test_external_controller_example_closes_the_loop(procs, tmp_path):
@@ -168,7 +175,7 @@ def test_sensor_noise_and_quantisation(procs, client):
     import numpy as np
     from sensor_msgs.msg import JointState
 
-    from amb_plant.nodes.plant_node import RELIABLE
+    from amb_plant.nodes.runtime import RELIABLE
 
     sigma, q = 2e-6, 1e-7
     procs.node("plant", {**QUIET, "mode": "internal", "sim.duration": 1000.0, "sensor_noise": sigma,

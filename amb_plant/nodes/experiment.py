@@ -27,8 +27,9 @@ import yaml
 
 from .. import interface as I
 from ..bag import STORAGES, BagError
-from ..exitcodes import FAILED
+from ..exitcodes import CONTROLLER_LOST, FAILED
 from ..params import Config, ParameterError
+from ..simulator import controller_label
 from .plant_node import MODES
 
 STOP_WAIT = 10.0  # s to wait for a process to end after SIGINT before SIGKILL
@@ -167,11 +168,17 @@ def run_experiment(cfg: Config, mode: str = "lockstep", plant_params: dict | Non
                 f.seek(0)
                 tails[name] = f.read()[-2000:]
                 f.close()
+        if not summary_path.is_file() and lost is not None:
+            raise ExperimentError(f"the controller exited with code {lost} before the run started; its log ends:\n"
+                                  f"{tails['controller'].strip() or '(no output)'}", CONTROLLER_LOST)
         if not summary_path.is_file():
             raise ExperimentError(f"the plant ended (exit code {code}) without a summary; its log ends:\n"
                                   f"{tails['plant']}")
         summary = json.loads(summary_path.read_text())
         summary["namespace"] = ns
+        if mode != "internal":
+            summary["controller_law"] = (f"external: {controller}" if command else "external" if no_controller
+                                         else controller_label(cfg))
         if lost is not None:   # the controller process ended before the run did, and that is not tolerated
             summary["end"] = f"controller lost: its process exited with code {lost} at t = {summary.get('sim_time_s', 0.0):.6g} s"
             summary["controller_lost"] = True
@@ -202,12 +209,10 @@ def _follow(procs: dict, cfg: Config, progress: bool, status_name: str, tolerate
         while plant.poll() is None:
             if controller is not None and controller.poll() is not None and not noted:
                 noted = True
-                print(f"amb: {'warning' if tolerate else 'error'}: the controller exited (code "
-                      f"{controller.returncode}) before the run ended"
-                      + ("; the plant runs on by its timeout_policy" if tolerate else ": stopping the run"),
-                      file=sys.stderr)
                 if not tolerate:
                     return controller.returncode
+                print(f"amb: warning: the controller exited (code {controller.returncode}) before the run ended; "
+                      "the plant runs on by its timeout_policy", file=sys.stderr)
             if watcher is None:
                 time.sleep(POLL)
                 continue

@@ -48,7 +48,7 @@ from ..params import ParameterError
 from ..plant import Plant, shock_text
 from ..preflight import check as preflight
 from ..results import RunningRecord, window_outcome
-from ..simulator import schedule_shock
+from ..simulator import controller_label, schedule_shock
 from ..thermal import MaxRiseTable
 from .parameters import NodeParam, NodeParameters
 from .runtime import LATCHED, RELIABLE, STOP, run_node, running
@@ -191,10 +191,9 @@ class PlantNode(Node):
             self.law = laws.build(cfg)
 
     def law_name(self) -> str:
-        c = self.cfg
-        if self.mode != "internal":
-            return "external (amb/command)"
-        return c["controller.law"] + ("+harmonic" if c["controller.law"] == "pid" and c["controller.harmonic"] else "")
+        """The law in internal mode (simulator.controller_label); in lockstep and realtime the plant does not
+        know who answers (amb experiment fills in the law of the controller it started)."""
+        return controller_label(self.cfg) if self.mode == "internal" else "external"
 
     def _on_parameters(self, names: set) -> None:
         """Internal mode: controller gains apply at the next chunk (state kept); the law by name, or
@@ -273,8 +272,8 @@ class PlantNode(Node):
                 (sensors > 1 and sensors > seen["sensor_publishers_max"]):
             self.get_logger().warning(f"interference: {commands} publishers on {self.sub_command.topic_name} and "
                                       f"{sensors} on {self.pub_sensor.topic_name} (expected 1 each): another "
-                                      "controller or plant on this ROS domain and namespace; results are not "
-                                      "this experiment's alone")
+                                      "controller or plant on this ROS domain and namespace (or a controller "
+                                      "that died recently, until its DDS lease expires)")
         seen["command_publishers_max"] = max(seen["command_publishers_max"], commands)
         seen["sensor_publishers_max"] = max(seen["sensor_publishers_max"], sensors)
 
@@ -287,9 +286,18 @@ class PlantNode(Node):
             self._apply_shock(self.queued_shock)
         row = self.record.row(k)
         self.plant.record(row)
+        self._drain_commands()
         self.publish_sample()
         self.protocol.published(k)
         return row
+
+    def _drain_commands(self) -> None:
+        """Take every command received so far (a non-blocking take, ~4 us when there is none), so that
+        each is judged against the samples published before it arrived: an answer to sample k that came
+        before sample k went out is rejected, however late the executor would have dispatched it."""
+        handle = self.sub_command.handle
+        while (taken := handle.take_message(Vector3Stamped, False)) is not None:
+            self._on_command(taken[0])
 
     def _end_tick(self, row: np.ndarray, command: tuple[float, float]) -> None:
         self.plant.step_recorded(row, *command)
@@ -316,10 +324,12 @@ class PlantNode(Node):
         p = self.protocol
         was_lost = p.lost
         answer = p.take(k)
+        waited = False
         if answer is None and p.lost and not p.resync:
             self.executor_.spin_once(timeout_sec=0.0)
             answer = p.take(k)
         elif answer is None:
+            waited = True
             deadline = time.perf_counter() + self.params.values["command_timeout"]
             while answer is None and running() and not self.reset_requested:
                 remaining = deadline - time.perf_counter()
@@ -328,18 +338,18 @@ class PlantNode(Node):
                 self.executor_.spin_once(timeout_sec=min(remaining, WAIT_SLICE))
                 answer = p.take(k)
         if answer is None:
-            return None if STOP.is_set() or self.reset_requested else self._missing(k)
+            return None if STOP.is_set() or self.reset_requested else self._missing(k, waited)
         if was_lost and not p.lost:
             self.get_logger().info(f"controller answering again at tick {k}: lockstep resumed")
         return answer
 
-    def _missing(self, k: int) -> tuple[float, float] | None:
+    def _missing(self, k: int, waited: bool) -> tuple[float, float] | None:
         p = self.protocol
         p.policy = policy = self.params.values["timeout_policy"]
         if not p.lost:
             self.get_logger().warning(f"no command for tick {k} within {self.params.values['command_timeout']:g} s: "
                                       f"controller lost, policy {policy}")
-        command = p.missing(k)
+        command = p.missing(k, waited)
         if command is None:
             self.finish(f"stopped: no command for tick {k}")
         return command
@@ -627,8 +637,9 @@ class PlantNode(Node):
         out.update(self.protocol.report(self.rate))
         out.update(self.counts)
         out.update(self.interference)
-        out["interference"] = (self.interference["command_publishers_max"] > 1
-                               or self.interference["sensor_publishers_max"] > 1
+        # a killed controller's publisher stays in the DDS graph until its lease expires, so more than one
+        # publisher on amb/command alone is a warning; answers twice to one sample, or a second plant, are not
+        out["interference"] = (self.interference["sensor_publishers_max"] > 1
                                or self.protocol.counts["duplicate_commands"] > 0)
         if self.mode == "realtime" and self.plant.tick:
             late = self.lateness[np.isfinite(self.lateness)]

@@ -1,0 +1,171 @@
+"""Issue 8 over real DDS (loopback, a domain per test): dying and restarted controllers, interference,
+services at the edges of a run, live controller parameters, parameter errors at start and at run time."""
+
+import json
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+from std_srvs.srv import SetBool, Trigger
+
+from amb_plant import Config, simulate
+from amb_plant.exitcodes import BAD_INPUT, CONTROLLER_LOST
+from amb_plant.nodes.experiment import ExperimentError, run_experiment
+from rostest import ROOT, log_of, read_json, ros_env, wait_exit
+
+QUIET = {"rotor.eccentricity": 0.0, "initial.x_r": 0.0, "initial.speed": 0.0}
+CASE = Config.load("config/case_study.yaml", ["sim.duration=0.3", "sim.window=0.1"])
+WALL_ONLY = {"wall_time_s", "realtime_factor"}
+
+
+def test_two_concurrent_experiments_on_one_domain_give_the_headless_numbers(domain):
+    """Issue 8.3: each experiment has a namespace of its own, so the pairs never meet."""
+    argv = [sys.executable, "-m", "amb_plant.cli", "experiment", "--json", "--duration", "0.3", "--set", "sim.window=0.1"]
+    runs = [subprocess.Popen(argv + extra, env=ros_env(domain), cwd=ROOT, stdout=subprocess.PIPE, text=True)
+            for extra in ([], ["--set", "beta=-135"])]
+    outs = [json.loads(p.communicate(timeout=120)[0]) for p in runs]
+    for out, cfg in zip(outs, (CASE, CASE.replace(beta=-135.0))):
+        expected = simulate(cfg).summary()
+        assert out["end"] == "completed" and out["interference"] is False
+        for key in expected.keys() - WALL_ONLY:
+            assert out[key] == expected[key], key
+
+
+def test_a_second_controller_on_the_topics_is_flagged(procs, tmp_path):
+    summary = tmp_path / "summary.json"
+    plant = procs.node("plant", {**QUIET, "sim.duration": 0.2, "sim.window": 0.1, "exit_at_end": True,
+                                 "summary_path": str(summary), "diagnostics_period": 0.05})
+    procs.node("controller", QUIET, name="one")
+    procs.node("controller", QUIET, name="two")
+    assert wait_exit(plant, 60.0) == 0
+    s = read_json(summary)
+    assert s["interference"] is True and s["command_publishers_max"] == 2 and s["duplicate_commands"] > 0
+    assert "interference" in log_of(plant)
+
+
+def test_a_controller_dying_before_the_first_tick_stops_the_experiment(domain, monkeypatch):
+    """Issue 8.4: the experiment used to wait for ever; now one error naming the controller's exit."""
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
+    t0 = time.monotonic()
+    with pytest.raises(ExperimentError) as err:
+        run_experiment(CASE, controller=f"{sys.executable} -c 'raise SystemExit(7)'")
+    assert err.value.code == CONTROLLER_LOST and "code 7" in str(err.value)
+    assert time.monotonic() - t0 < 30.0
+
+
+def test_a_killed_controller_is_reported_and_a_restarted_one_regains_lockstep(procs, client, tmp_path):
+    summary = tmp_path / "summary.json"
+    plant = procs.node("plant", {**QUIET, "rotor.eccentricity": 1e-6, "sim.duration": 100.0, "sim.window": 0.1,
+                                 "exit_at_end": True, "command_timeout": 0.2, "summary_path": str(summary)})
+    first = procs.node("controller", QUIET, name="first")
+
+    def state():
+        return json.loads(client.call(Trigger, "/plant/contact_state").message)
+
+    client.spin_until(lambda: state()["tick"] > 500, 60.0, "the plant running under control")
+    first.send_signal(signal.SIGKILL)
+    first.wait(10)
+    client.spin_until(lambda: "controller lost" in log_of(plant), 30.0, "the plant noticing the loss")
+    procs.node("controller", QUIET, name="second")
+    client.spin_until(lambda: "lockstep resumed" in log_of(plant), 60.0, "lockstep with the new controller")
+    tick = state()["tick"]
+    plant.send_signal(signal.SIGINT)
+    assert wait_exit(plant, 30.0) == 0
+    s = read_json(summary)
+    assert s["controller_lost"] is True and len(s["controller_losses"]) == 1
+    loss = s["controller_losses"][0]
+    assert loss["end_s"] is not None and loss["start_s"] < loss["end_s"] and loss["ticks"] > 0
+    # answered again: the commands after resynchronisation are not all late
+    assert s["commands"] - s["late_commands"] > tick - loss["ticks"] - 2 * 2000
+
+
+def test_a_dead_controller_is_reported_in_realtime(procs, tmp_path):
+    summary = tmp_path / "summary.json"
+    plant = procs.node("plant", {**QUIET, "mode": "realtime", "sim.duration": 3.0, "sim.window": 0.1,
+                                 "exit_at_end": True, "command_timeout": 0.1, "summary_path": str(summary)})
+    controller = procs.node("controller", QUIET)
+    time.sleep(4.0)   # start-up of both (about 2 s here), then some running
+    controller.send_signal(signal.SIGKILL)
+    assert wait_exit(plant, 60.0) == 0
+    s = read_json(summary)
+    assert s["controller_lost"] is True and s["missing_commands"] > 0
+    assert "controller lost" in log_of(plant)
+
+
+def test_services_at_the_edges_of_a_run(procs, client):
+    """Issue 8.11: a shock while paused is queued (and says so); after the end it is refused; reset waits
+    for a controller and starts its counters afresh."""
+    procs.node("plant", {**QUIET, "sim.duration": 0.05, "sim.window": 0.01, "shock.kind": "velocity",
+                         "start_paused": True})
+    procs.node("controller", QUIET)
+    queued = client.call(Trigger, "/plant/inject_shock")
+    assert queued.success and "queued" in queued.message and "applied at tick" not in queued.message
+    assert client.call(SetBool, "/plant/pause", SetBool.Request(data=False)).success
+
+    def finished():
+        s = json.loads(client.call(Trigger, "/plant/contact_state").message)
+        return s["tick"] == 500
+
+    client.spin_until(finished, 60.0, "the end of the run")
+    late = client.call(Trigger, "/plant/inject_shock")
+    assert late.success is False and "finished" in late.message
+
+
+def test_controller_gains_apply_live(procs, client):
+    """Issue 8.9: kp = ki = kd = 0 set at run time makes the PID output zero from the next sample."""
+    from geometry_msgs.msg import Vector3Stamped
+
+    from amb_plant.nodes.runtime import RELIABLE
+
+    procs.node("plant", {"sim.duration": 1000.0})
+    procs.node("controller", {})
+    commands = []
+    client.node.create_subscription(Vector3Stamped, "amb/command", lambda m: commands.append(m.vector.x), RELIABLE)
+    client.spin_until(lambda: len(commands) > 100 and any(commands), 60.0, "commands")
+    results = client.set_parameters("/controller", {"controller.kp": 0.0, "controller.ki": 0.0,
+                                                    "controller.kd": 0.0})
+    assert all(r.successful for r in results)
+    n = len(commands)
+    client.spin_until(lambda: len(commands) > n + 200, 60.0, "commands after the change")
+    assert all(v == 0.0 for v in commands[n + 50:])
+
+
+def test_parameter_errors_at_start_and_at_run_time(procs, client):
+    bad = procs.node("plant", {"rotor.mass": -1.0}, name="negative")
+    assert wait_exit(bad, 30.0) == BAD_INPUT
+    log = log_of(bad)
+    assert "rotor.mass" in log and "out of range" in log and "Traceback" not in log
+    for name, params, words in (("quantum", {"sensor_quantum": 1e-320}, "sensor_quantum"),
+                                ("path", {"summary_path": 42}, "summary_path")):
+        bad = procs.node("plant", params, name=name)
+        assert wait_exit(bad, 30.0) == BAD_INPUT and words in log_of(bad), log_of(bad)
+    procs.node("plant", {"sim.duration": 1000.0, "start_paused": True}, name="plant")
+    refused = client.set_parameters("/plant", {"k_b": 3e8})
+    assert not refused[0].successful and "bearing.stiffness" in refused[0].reason
+
+
+def test_internal_mode_honours_harmonic_compensation(domain, monkeypatch):
+    """Issue 8.10: internal mode runs the law by name; with harmonic on it is the interpreted law, which
+    must equal the headless run of the same law (and differ from the PID alone)."""
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
+    cfg = CASE.replace(controller__harmonic=True)
+    s = run_experiment(cfg, "internal")
+    expected = simulate(cfg).summary()
+    assert s["controller_law"] == "pid+harmonic"
+    for key in expected.keys() - WALL_ONLY - {"controller_law"}:
+        assert s[key] == expected[key], key
+    assert s["steady_contact_force_N"] != simulate(CASE).summary()["steady_contact_force_N"]
+
+
+def test_internal_mode_with_a_huge_publish_decimation_allocates_nothing_big(domain, monkeypatch):
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
+    s = run_experiment(CASE, "internal", plant_params={"publish_decimation": 1_000_000})
+    assert s["end"] == "completed" and s["ticks"] == 3000
+
+
+def test_plant_syntax_of_the_readme_reaches_ros(procs):
+    """`amb plant --ros-args -p key:=value` (issue 8.8): a bad value must come back as the node's own error."""
+    p = procs.start([sys.executable, "-m", "amb_plant.cli", "plant", "--ros-args", "-p", "rotor.mass:=-1.0"], "cli")
+    assert wait_exit(p, 30.0) == BAD_INPUT and "rotor.mass" in log_of(p) and "unrecognized" not in log_of(p)
