@@ -11,6 +11,7 @@ stamp is answered with the same command. This one is a PD law at the plant's 10 
 
 import rclpy
 from geometry_msgs.msg import Vector3Stamped
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, QoSReliabilityPolicy
 from sensor_msgs.msg import JointState
@@ -51,7 +52,7 @@ def main():
     try:
         while rclpy.ok():
             rclpy.spin_once(node, timeout_sec=0.1)
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, ExternalShutdownException):   # Ctrl-C, or SIGTERM via rclpy's handler
         pass
     finally:
         node.destroy_node()

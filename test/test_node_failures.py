@@ -169,3 +169,11 @@ def test_plant_syntax_of_the_readme_reaches_ros(procs):
     """`amb plant --ros-args -p key:=value` (issue 8.8): a bad value must come back as the node's own error."""
     p = procs.start([sys.executable, "-m", "amb_plant.cli", "plant", "--ros-args", "-p", "rotor.mass:=-1.0"], "cli")
     assert wait_exit(p, 30.0) == BAD_INPUT and "rotor.mass" in log_of(p) and "unrecognized" not in log_of(p)
+
+
+def test_external_controller_example_stops_quietly_on_ctrl_c(procs):
+    p = procs.start([sys.executable, "examples/external_controller.py"], "external")
+    time.sleep(3.0)
+    p.send_signal(signal.SIGINT)
+    assert wait_exit(p, 30.0) == 0
+    assert "Traceback" not in log_of(p)
