@@ -225,7 +225,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_flash)
     p = sub.add_parser("sweep", help="outcome map over beta (and V), in parallel")
     _common(p)
-    p.add_argument("--beta", default="-180:165:15", help="angles [deg]: start:stop:step or a list (default -180:165:15)")
+    p.add_argument("--beta", default="-180:165:15",
+                   help="angles [deg]: start:stop:step or a list (default -180:165:15)")
     p.add_argument("--V", help="speeds [m/s]: start:stop:step or a list (default: initial.speed)")
     p.add_argument("--duration", type=float, help="simulated time per run [s]")
     p.add_argument("--jobs", type=int, help="worker processes (default: all cores)")

@@ -61,6 +61,7 @@ class Param:
             raise ParameterError(f"{name} = {value!r} is not a bool: allowed true or false")
         if isinstance(value, bool):  # a bool is an int to Python, not a number to a user
             raise ParameterError(f"{name} = {value!r} is not a {self.kind.__name__}: allowed {self.range_text()}")
+        v: int | float
         try:
             if self.kind is int:
                 if isinstance(value, float) and not value.is_integer():
@@ -69,7 +70,8 @@ class Param:
             else:
                 v = float(value)
         except (TypeError, ValueError):
-            raise ParameterError(f"{name} = {value!r} is not a {self.kind.__name__}: allowed {self.range_text()}") from None
+            raise ParameterError(
+                f"{name} = {value!r} is not a {self.kind.__name__}: allowed {self.range_text()}") from None
         bad = (
             not math.isfinite(v)
             or v < self.lo or v > self.hi
@@ -85,8 +87,8 @@ def _fmt(x: float) -> str:
 
 
 P = Param
-_POS = dict(lo=0.0, lo_open=True)
-_NONNEG = dict(lo=0.0)
+_POS: dict[str, Any] = dict(lo=0.0, lo_open=True)
+_NONNEG: dict[str, Any] = dict(lo=0.0)
 
 SCHEMA: tuple[Param, ...] = (
     # rotor section (paper case-study data)
@@ -94,7 +96,8 @@ SCHEMA: tuple[Param, ...] = (
     P("rotor.radius", 0.0445, "m", hi=10.0, doc="rotor journal radius", symbol="R_r", **_POS),
     P("rotor.eccentricity", 2.0e-4, "m", hi=0.01, doc="unbalance eccentricity", symbol="e", **_NONNEG),
     P("rotor.unbalance_phase", 0.0, "rad", lo=-2 * math.pi, hi=2 * math.pi, doc="unbalance phase", symbol="phi"),
-    P("rotor.speed", 1000.0, "rad/s", lo=-1e5, hi=1e5, doc="rotor angular speed (sign = spin direction)", symbol="Omega"),
+    P("rotor.speed", 1000.0, "rad/s", lo=-1e5, hi=1e5, doc="rotor angular speed (sign = spin direction)",
+      symbol="Omega"),
     P("rotor.youngs_modulus", 2.1e11, "Pa", hi=1e13, doc="rotor Young's modulus", symbol="E_r", **_POS),
     P("rotor.poisson_ratio", 0.3, "", lo=0.0, hi=0.5, hi_open=True, doc="rotor Poisson's ratio", symbol="nu_r"),
     P("rotor.conductivity", 35.0, "W/m/K", hi=1e4, doc="rotor thermal conductivity", symbol="K_r", **_POS),
@@ -111,7 +114,8 @@ SCHEMA: tuple[Param, ...] = (
     P("bearing.diffusivity", 8.9e-6, "m^2/s", hi=1.0, doc="bearing thermal diffusivity", symbol="kappa_b", **_POS),
     P("bearing.clearance", 5.0e-4, "m", hi=0.1, doc="rotor/auxiliary bearing radial clearance", symbol="c_r", **_POS),
     P("bearing.friction", 0.1, "", lo=0.0, hi=2.0, doc="Coulomb friction coefficient", symbol="mu"),
-    P("bearing.slip_smoothing", 1.0e-3, "m/s", hi=10.0, doc="slip speed below which the friction sign is smoothed", **_POS),
+    P("bearing.slip_smoothing", 1.0e-3, "m/s", hi=10.0, doc="slip speed below which the friction sign is smoothed",
+      **_POS),
     # magnetic bearing, eq 6 (constants chosen here: see docs/linearisation.md)
     P("amb.clearance", 8.0e-4, "m", hi=0.1, doc="rotor/magnetic bearing radial clearance", symbol="c_m", **_POS),
     P("amb.k_m", 1.28e-6, "N m^2/V^2", hi=1.0, doc="force coefficient", **_POS),
@@ -126,17 +130,20 @@ SCHEMA: tuple[Param, ...] = (
     P("controller.kd", 18.251, "V s/m", lo=0.0, hi=1e6, doc="derivative gain"),
     P("controller.derivative_tau", 5.0e-5, "s", lo=0.0, hi=1.0, doc="derivative filter time constant"),
     P("controller.integral_limit", 5.0, "V", lo=0.0, hi=1e4, doc="bound on the integral term's output"),
-    P("controller.delay_samples", 1, "samples", lo=0, hi=1, doc="command delay (1 = real digital controller)", kind=int),
+    P("controller.delay_samples", 1, "samples", lo=0, hi=1, doc="command delay (1 = real digital controller)",
+      kind=int),
     # synchronous-harmonic compensation (amb_controller.harmonic), off unless switched on
     P("controller.harmonic", False, "", doc="synchronous-harmonic compensation on", kind=bool),
     P("controller.harmonic_gain", 0.5, "", hi=2.0, doc="adaptation gain alpha in u <- u - alpha T^-1 c", **_POS),
     P("controller.harmonic_limit", 5.0, "V", lo=0.0, hi=1e4, doc="bound on the harmonic voltage amplitude |u|"),
-    P("controller.harmonic_period", 0, "samples", lo=0, hi=10**6, doc="samples per adaptation step (0 = one revolution)", kind=int),
+    P("controller.harmonic_period", 0, "samples", lo=0, hi=10**6,
+      doc="samples per adaptation step (0 = one revolution)", kind=int),
     # initial conditions, eq 8
     P("initial.x_r", -5.0e-4, "m", lo=-0.1, hi=0.1, doc="initial rotor x displacement", symbol="x_r0"),
     P("initial.y_r", 0.0, "m", lo=-0.1, hi=0.1, doc="initial rotor y displacement", symbol="y_r0"),
     P("initial.speed", 0.2, "m/s", lo=0.0, hi=100.0, doc="initial rotor speed", symbol="V"),
-    P("initial.beta_deg", 135.0, "deg", lo=-360.0, hi=360.0, doc="initial angle of incidence from the x axis", symbol="beta"),
+    P("initial.beta_deg", 135.0, "deg", lo=-360.0, hi=360.0, doc="initial angle of incidence from the x axis",
+      symbol="beta"),
     # a shock applied during the run
     P("shock.kind", "none", "", doc="none, velocity (step V at beta) or pulse (base half-sine)", kind=str,
       choices=("none", "velocity", "pulse")),
@@ -149,8 +156,10 @@ SCHEMA: tuple[Param, ...] = (
     # run
     P("sim.duration", 0.6, "s", hi=1e6, doc="simulated time", **_POS),
     P("sim.rate_hz", 10000.0, "Hz", lo=100.0, hi=1e6, doc="logical tick rate (controller sample rate)"),
-    P("sim.substeps", 0, "", lo=0, hi=10000, doc="RK4 substeps per tick (0 = automatic, see amb_plant.plant.auto_substeps)", kind=int),
-    P("sim.window", 0.1, "s", hi=1e6, doc="end window for steady values and the outcome (clamped to sim.duration)", **_POS),
+    P("sim.substeps", 0, "", lo=0, hi=10000,
+      doc="RK4 substeps per tick (0 = automatic, see amb_plant.plant.auto_substeps)", kind=int),
+    P("sim.window", 0.1, "s", hi=1e6, doc="end window for steady values and the outcome (clamped to sim.duration)",
+      **_POS),
     # flash temperature, eqs 10-11
     P("flash.f_c", 15000.0, "N", hi=1e7, doc="steady normal contact force", symbol="f_c", **_POS),
     P("flash.omega_c", 0.0, "rad/s", lo=0.0, hi=1e6, doc="angular slip speed (0 = use |rotor.speed|)"),

@@ -86,7 +86,8 @@ class Plant:
         """Back to tick 0 and the initial conditions of eq 8; contact history cleared."""
         c = self.cfg
         beta = math.radians(c["beta"])
-        self.state = np.array([c["x_r0"], c["y_r0"], c["V"] * math.cos(beta), c["V"] * math.sin(beta), 0, 0, 0, 0], float)
+        v = c["V"]
+        self.state = np.array([c["x_r0"], c["y_r0"], v * math.cos(beta), v * math.sin(beta), 0, 0, 0, 0], float)
         self.tick = 0
         self.monitor = K.new_monitor()
         self.episodes[:] = np.nan
@@ -130,7 +131,8 @@ class Plant:
         vx = min(max(float(v_cx), -v0), v0)
         vy = min(max(float(v_cy), -v0), v0)
         self.applied = (vx, vy)
-        self.last_peak, self.last_contact_share = K.advance(self.t, self.state, vx, vy, self.p, self.monitor, self.episodes)
+        self.last_peak, self.last_contact_share = K.advance(self.t, self.state, vx, vy, self.p, self.monitor,
+                                                            self.episodes)
         self.tick += 1
 
     def kick(self, speed: float, beta_deg: float) -> None:

@@ -48,9 +48,9 @@ def check(cfg: Config) -> list[str]:
     cost = ticks * (given or need) * SUBSTEP_COST_S
     if not given and need > MAX_SUBSTEPS:
         raise ParameterError(
-            f"sim.substeps = 0 (automatic) would be {need} RK4 substeps per tick for the stiffest mode ({_mode_text(cfg)}),"
-            f" about {duration_text(cost)} of wall time: allowed at most {MAX_SUBSTEPS}; change the parameters named"
-            f" or set sim.substeps explicitly")
+            f"sim.substeps = 0 (automatic) would be {need} RK4 substeps per tick for the stiffest mode "
+            f"({_mode_text(cfg)}), about {duration_text(cost)} of wall time: allowed at most {MAX_SUBSTEPS}; "
+            "change the parameters named or set sim.substeps explicitly")
     if given and given < need:
         unstable = math.ceil(max(mode_rates(cfg).values()) / (cfg["sim.rate_hz"] * RK4_LIMIT))
         warnings.append(f"sim.substeps = {given} is below the {need} per tick needed for h |lambda| <= {H_LAMBDA} "

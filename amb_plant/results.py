@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -99,10 +99,11 @@ class SimResult:
         """Time series to ``.npz`` (columns as arrays, plus episodes) or ``.csv`` (header row ``t [s],x_r [m],...``)."""
         path = Path(path)
         if path.suffix == ".csv":
-            header = ",".join(f"{n} [{u}]" for n, u in zip(K.REC_COLUMNS, K.REC_UNITS))
+            header = ",".join(f"{n} [{u}]" for n, u in zip(K.REC_COLUMNS, K.REC_UNITS, strict=True))
             np.savetxt(path, self.rec, delimiter=",", header=header, comments="")
         elif path.suffix == ".npz":
-            np.savez_compressed(path, episodes=self.episodes, **{n: self[n] for n in K.REC_COLUMNS})
+            arrays: dict[str, Any] = {n: self[n] for n in K.REC_COLUMNS}
+            np.savez_compressed(path, episodes=self.episodes, **arrays)
         else:
             raise ValueError(f"--out {str(path)!r}: allowed suffixes .npz, .csv")
 

@@ -59,7 +59,8 @@ def test_booleans_are_not_numbers(item, key):
     assert Config.load(CASE, ["controller.harmonic=true"])["controller.harmonic"] is True
 
 
-@pytest.mark.parametrize("content", [b"rotor: {mass: [1,\n", b"rotor:\n  mass: 1\n mass: 2\n", b"\x7fELF\x02\x01\xd0\xff\x00"])
+@pytest.mark.parametrize("content", [b"rotor: {mass: [1,\n", b"rotor:\n  mass: 1\n mass: 2\n",
+                                     b"\x7fELF\x02\x01\xd0\xff\x00"])
 def test_malformed_or_binary_yaml_is_one_line_naming_the_file(tmp_path, content):
     path = tmp_path / "bad.yaml"
     path.write_bytes(content)

@@ -11,7 +11,8 @@ from amb_plant.preflight import check
 CFG = Config()
 
 
-@pytest.mark.parametrize("changes, count, cost_unit", [({"c_b": 1e9}, "625000", "min"), ({"m_b": 1e-9}, "days", "days")])
+@pytest.mark.parametrize("changes, count, cost_unit", [({"c_b": 1e9}, "625000", "min"),
+                                                      ({"m_b": 1e-9}, "days", "days")])
 def test_substep_counts_that_explode_are_refused_with_the_cost(changes, count, cost_unit):
     # heavily damped light bearing: lambda ~ c_b / m_b (1e10 and 1e13 1/s), substeps = lambda / (10 kHz x 1.6):
     # 625 000 and 6.25e8 per tick, against the 10 000 sim.substeps may be given
