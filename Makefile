@@ -3,7 +3,7 @@ PYTHON ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
 
-.PHONY: setup demo test bench clean
+.PHONY: setup demo test test-fast lint bench clean
 
 setup: $(VENV)/.installed
 
@@ -31,6 +31,15 @@ demo: setup
 
 test: setup
 	$(BIN)/python -m pytest -q test
+
+# the tests that start no ROS node (physics, laws, protocol, bags, analysis): about a minute
+test-fast: setup
+	$(BIN)/python -m pytest -q -m "not ros" test
+
+# ruff on everything, mypy on the physics and controller packages (ruff.toml, mypy.ini)
+lint: setup
+	$(BIN)/ruff check amb_plant amb_controller test bench examples launch
+	$(BIN)/mypy
 
 bench: setup
 	$(BIN)/python bench/bench_kernel.py

@@ -22,3 +22,15 @@ def client(domain):
     c = Client(domain)
     yield c
     c.close()
+
+
+# Tests that start ROS nodes (or colcon) are marked "ros"; `make test-fast` runs the rest (-m "not ros"):
+# the physics, the controller laws, the protocol, bags and analysis, in about a minute.
+ROS_MODULES = {"test_nodes.py", "test_node_failures.py", "test_recording.py", "test_packaging.py"}
+ROS_FIXTURES = {"procs", "client", "domain"}
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        if item.path.name in ROS_MODULES or ROS_FIXTURES & set(getattr(item, "fixturenames", ())):
+            item.add_marker(pytest.mark.ros)
