@@ -85,9 +85,11 @@ def cmd_sim(args) -> int:
     for line in summary["warnings"]:
         if line not in said:
             warn(line)
-    if args.plot:
+    if (args.plot or args.out) and not result.ticks:
+        warn("no tick was computed: no figure or file written")
+    elif args.plot:
         result.plot(args.plot, title=plot_title(cfg, args))
-    if args.out:
+    if args.out and result.ticks:
         result.save(args.out)
     if args.json:
         print(dumps({**summary, "episodes": result.episode_list()}))

@@ -19,7 +19,7 @@ import numpy as np
 from . import kernel as K
 from .contact import Y_CAP, hertz_of
 from .events import DIVERGED, classify, episodes_as_dicts
-from .frames import synchronous_vector
+from .frames import SyncVector, synchronous_vector
 from .params import Config
 
 ENDS = ("completed", "interrupted", "diverged")
@@ -72,9 +72,9 @@ class SimResult:
         if self.running is not None:
             out = self.running.summary(*run, diverged_at=self.diverged_at, notes=self.notes)
         else:
-            out = summarize(self.cfg, self.rec[self.end_window()], peak=float(np.max(self["f_peak"])),
-                            max_displacement=float(np.max(np.hypot(self["x_r"], self["y_r"]))), ticks=self.ticks,
-                            episode_count=run[0], in_contact_at_end=run[1], wall_time_s=run[2],
+            out = summarize(self.cfg, self.rec[self.end_window()], peak=float(np.max(self["f_peak"], initial=0.0)),
+                            max_displacement=float(np.max(np.hypot(self["x_r"], self["y_r"]), initial=0.0)),
+                            ticks=self.ticks, episode_count=run[0], in_contact_at_end=run[1], wall_time_s=run[2],
                             diverged_at=self.diverged_at, notes=self.notes)
         return {**out, "end": self.end, "controller_law": self.law}
 
@@ -110,7 +110,7 @@ class SimResult:
 
 def end_window_mask(t: np.ndarray, cfg: Config) -> np.ndarray:
     """Mask of the times t [s] in the last ``sim.window`` seconds before the last one."""
-    return t >= t[-1] - cfg["sim.window"] + 0.5 / cfg["sim.rate_hz"]
+    return t >= (t[-1] if len(t) else 0.0) - cfg["sim.window"] + 0.5 / cfg["sim.rate_hz"]
 
 
 def window_outcome(rows: np.ndarray, cfg: Config) -> str:
@@ -133,7 +133,7 @@ def summarize(cfg: Config, window: np.ndarray, *, peak: float, max_displacement:
     notes: the runner's warnings, listed in ``warnings`` after cfg.notes and before the flags' lines.
     """
     t, x, y = window[:, K.R_T], window[:, K.R_XR], window[:, K.R_YR]
-    sv = synchronous_vector(t, x, y, cfg["Omega"], cfg["phi"])
+    sv = synchronous_vector(t, x, y, cfg["Omega"], cfg["phi"]) if len(t) else SyncVector(*[math.nan] * 4)
     sim_time = ticks / cfg["sim.rate_hz"]
     diverged = not math.isnan(diverged_at)
     c_m, f_law = cfg["c_m"], contact_law_limit(cfg)
@@ -150,7 +150,7 @@ def summarize(cfg: Config, window: np.ndarray, *, peak: float, max_displacement:
                         " eq 3 continued along its tangent there)")
     return {
         "peak_contact_force_N": peak,
-        "steady_contact_force_N": float(np.mean(window[:, K.R_FC])),
+        "steady_contact_force_N": _mean(window[:, K.R_FC]),
         "contact_episodes": episode_count,
         "in_contact_at_end": in_contact_at_end,
         "outcome": DIVERGED if diverged else window_outcome(window, cfg),
@@ -158,7 +158,7 @@ def summarize(cfg: Config, window: np.ndarray, *, peak: float, max_displacement:
         "beyond_amb_clearance": beyond_amb,
         "beyond_contact_law": beyond_law,
         "phase_lag_deg": sv.phase_lag_deg,
-        "orbit_radius_m": float(np.mean(np.hypot(x, y))),
+        "orbit_radius_m": _mean(np.hypot(x, y)),
         "sync_amplitude_m": sv.amplitude,
         "max_displacement_m": max_displacement,
         "ticks": ticks,
@@ -167,6 +167,11 @@ def summarize(cfg: Config, window: np.ndarray, *, peak: float, max_displacement:
         "realtime_factor": sim_time / wall_time_s if wall_time_s > 0 else math.inf,
         "warnings": warnings,
     }
+
+
+def _mean(a: np.ndarray) -> float:
+    """Mean of ``a``; nan for a run interrupted before its first tick."""
+    return float(np.mean(a)) if len(a) else math.nan
 
 
 class RunningRecord:

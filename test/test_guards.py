@@ -131,6 +131,12 @@ def test_an_interrupted_run_says_so():
     r = simulate(Config({"sim.duration": 0.1, "sim.window": 0.01}), controller)
     assert r.summary()["end"] == "interrupted" and r.ticks == 500 and np.all(np.isfinite(r.rec))
 
+    def at_once(sample):
+        raise KeyboardInterrupt
+
+    s = simulate(Config({"sim.duration": 0.1, "sim.window": 0.01}), at_once).summary()  # used to IndexError
+    assert s["ticks"] == 0 and s["end"] == "interrupted" and s["peak_contact_force_N"] == 0.0
+
 
 def test_importing_the_interface_loads_neither_numba_nor_matplotlib():
     code = "import sys, amb_plant.interface; print(sorted(m for m in ('numba', 'matplotlib') if m in sys.modules))"
