@@ -546,7 +546,7 @@ def report_markdown(analyses, names, labels, figures, flash) -> str:
         lines.append(f"| [{name}]({name}.json) | {label} | " + " | ".join(cells) + " |")
     lines += ["", "wall time is not recorded in a bag (logical time only): see each bag's JSON for its episodes "
               "and the phase lag over time.", ""]
-    for a, name in zip(analyses, names):
+    for name in names:
         lines += [f"## {name}", "", f"![{name}]({name}.png)", ""]
     lines += ["## Contact force, all bags (figure 4 style)", "", f"![contact force]({figures['fig4']})", ""]
     lines += ["## Flash temperature at the steady contact forces (figure 5 style)", ""]

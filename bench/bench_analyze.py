@@ -151,7 +151,7 @@ def main() -> None:
                   f"{ana['rss_end_mb']:.0f} MB) ({ana['outcome']}, {ana['episodes']} episodes,"
                   f" trace {ana['trace']} points, {ana['lag_windows']} lag windows)")
             print(f"  ratio analysis / baseline: {ra / rb:.2f}")
-        (b_s, a_s), (b_l, a_l) = results["short"], results["long"]
+        (_, a_s), (_, a_l) = results["short"], results["long"]
         print(f"analysis peak RSS: {a_s['peak_rss_mb']:.0f} MB for {args.seconds / 10:g} s, "
               f"{a_l['peak_rss_mb']:.0f} MB for {args.seconds:g} s (10x the messages); growth over process start "
               f"{a_s['rss_growth_mb']:.1f} and {a_l['rss_growth_mb']:.1f} MB")

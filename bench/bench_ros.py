@@ -73,7 +73,8 @@ def raw_round_trips(n: int, kind: str = "events") -> float:
         node = rclpy.create_node("bench_client", context=ctx)
         pub = node.create_publisher(JointState, "bench/sensor", RELIABLE)
         got = []
-        sub = node.create_subscription(Vector3Stamped, "bench/command", lambda m: got.append(m.header.stamp.nanosec), RELIABLE)
+        sub = node.create_subscription(Vector3Stamped, "bench/command", lambda m: got.append(m.header.stamp.nanosec),
+                                       RELIABLE)
         ex = executor(kind, ctx)
         ex.add_node(node)
         while not (pub.get_subscription_count() and sub.get_publisher_count()):
@@ -125,7 +126,8 @@ def main() -> None:
         raws.append(raw_round_trips(args.ticks))
     ratios = [lk["ticks_per_s"] / (0.5 * (a + b)) for lk, a, b in zip(locks, raws, raws[1:])]
     lock = locks[0]
-    print("raw rclpy round trips, EventsExecutor  " + " ".join(f"{r:.0f}" for r in raws) + " /s (JointState -> Vector3Stamped)")
+    print("raw rclpy round trips, EventsExecutor  " + " ".join(f"{r:.0f}" for r in raws)
+          + " /s (JointState -> Vector3Stamped)")
     print(f"raw rclpy round trips, SingleThreadedExecutor {single:.0f} /s (reference)")
     print("lockstep plant+controller              " + " ".join(f"{lk['ticks_per_s']:.0f}" for lk in locks)
           + f" ticks/s over {lock['ticks']} ticks")
@@ -137,7 +139,8 @@ def main() -> None:
     print("lockstep recording a bag               " + " ".join(f"{r:.0f}" for r in recorded)
           + f" ticks/s, {statistics.median(recorded) / plain:.2f} of the median lockstep rate without")
     rt = run_experiment(cfg, "realtime")
-    print(f"realtime at 10 kHz: {rt['ticks_per_s']:.0f} ticks/s, tick lateness p50 {rt['lateness_p50_s'] * 1e3:.1f} ms, "
+    print(f"realtime at 10 kHz: {rt['ticks_per_s']:.0f} ticks/s, "
+          f"tick lateness p50 {rt['lateness_p50_s'] * 1e3:.1f} ms, "
           f"p99 {rt['lateness_p99_s'] * 1e3:.1f} ms, late ticks (> 1 period) {100 * rt['late_share']:.1f} %, "
           f"command age p50 {rt['command_age_p50_s'] * 1e3:.1f} ms")
     internal = run_experiment(cfg, "internal")

@@ -22,7 +22,8 @@ WALL_ONLY = {"wall_time_s", "realtime_factor"}
 
 def test_two_concurrent_experiments_on_one_domain_give_the_headless_numbers(domain):
     """Issue 8.3: each experiment has a namespace of its own, so the pairs never meet."""
-    argv = [sys.executable, "-m", "amb_plant.cli", "experiment", "--json", "--duration", "0.3", "--set", "sim.window=0.1"]
+    argv = [sys.executable, "-m", "amb_plant.cli", "experiment", "--json", "--duration", "0.3",
+            "--set", "sim.window=0.1"]
     runs = [subprocess.Popen(argv + extra, env=ros_env(domain), cwd=ROOT, stdout=subprocess.PIPE, text=True)
             for extra in ([], ["--set", "beta=-135"])]
     outs = [json.loads(p.communicate(timeout=120)[0]) for p in runs]

@@ -110,7 +110,8 @@ def test_sigterm_during_an_experiment_leaves_a_complete_bag(domain, tmp_path):
     try:
         end = time.time() + 60
         while not list(bag.glob("*.mcap")) or time.time() < end - 55:
-            assert runner.poll() is None and time.time() < end, runner.stderr.read() if runner.poll() is not None else "slow"
+            assert runner.poll() is None and time.time() < end, \
+                runner.stderr.read() if runner.poll() is not None else "slow"
             time.sleep(0.2)
         time.sleep(1.0)
         runner.send_signal(signal.SIGTERM)

@@ -127,7 +127,8 @@ class ControllerNode(Node):
         if not result.successful:
             response.message = result.reason
             return response
-        response.message = f"synchronous-harmonic compensation {'on' if request.data else 'off'}, |u| = {abs(self.law.harmonic.u):.4g} V"
+        response.message = (f"synchronous-harmonic compensation {'on' if request.data else 'off'}, "
+                            f"|u| = {abs(self.law.harmonic.u):.4g} V")
         return response
 
     def publish_diagnostics(self) -> None:

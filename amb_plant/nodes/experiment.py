@@ -180,7 +180,8 @@ def run_experiment(cfg: Config, mode: str = "lockstep", plant_params: dict | Non
             summary["controller_law"] = (f"external: {controller}" if command else "external" if no_controller
                                          else controller_label(cfg))
         if lost is not None:   # the controller process ended before the run did, and that is not tolerated
-            summary["end"] = f"controller lost: its process exited with code {lost} at t = {summary.get('sim_time_s', 0.0):.6g} s"
+            summary["end"] = (f"controller lost: its process exited with code {lost} at "
+                              f"t = {summary.get('sim_time_s', 0.0):.6g} s")
             summary["controller_lost"] = True
             summary["controller_exit_code"] = lost
             tail = tails["controller"].strip().splitlines()[-1:] or ["(no output)"]

@@ -51,7 +51,8 @@ class NodeParam:
                 raise ParameterError(f"{self.name} = {value!r} is not a string")
             return value
         kind = int if isinstance(self.default, int) else float
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or (kind is int and not float(value).is_integer()):
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or \
+                (kind is int and not float(value).is_integer()):
             raise ParameterError(f"{self.name} = {value!r} is not a {kind.__name__}: allowed {self.range_text()}")
         v = kind(value)
         if not (math.isfinite(v) and self.lo <= v <= self.hi) or (v and abs(v) < self.smallest):

@@ -64,7 +64,8 @@ OWN = (
     NodeParam("state_decimation", 1, "ticks", "publish amb/state every N ticks", lo=1, hi=10**6),
     NodeParam("publish_decimation", 1, "ticks", "internal mode: publish amb/sensor and amb/contact every N ticks",
               lo=1, hi=10**6),
-    NodeParam("flash_decimation", 100, "ticks", "publish amb/flash_temperature every N ticks in contact", lo=1, hi=10**6),
+    NodeParam("flash_decimation", 100, "ticks", "publish amb/flash_temperature every N ticks in contact",
+              lo=1, hi=10**6),
     NodeParam("flash_ambient", 20.0, "degC", "ambient temperature under the flash rise", lo=-273.15, hi=1e4),
     NodeParam("sensor_noise", 0.0, "m", "standard deviation of white sensor noise", lo=0.0, hi=0.01),
     NodeParam("sensor_quantum", 0.0, "m", "sensor resolution (0 = continuous)", lo=0.0, hi=0.01, smallest=1e-12),
@@ -77,7 +78,8 @@ OWN = (
     NodeParam("diagnostics_period", 1.0, "s", "wall time between /diagnostics messages", lo=0.01, hi=3600.0),
     NodeParam("bag", "", "", "record every plant and controller topic to this rosbag2 directory (empty = do not); "
               "after ~/reset the next run goes to <bag>_1, <bag>_2, ...", read_only=True),
-    NodeParam("bag_storage", "mcap", "", "rosbag2 storage of the recording", choices=("mcap", "sqlite3"), read_only=True),
+    NodeParam("bag_storage", "mcap", "", "rosbag2 storage of the recording", choices=("mcap", "sqlite3"),
+              read_only=True),
     NodeParam("bag_force", False, "", "overwrite an existing bag", read_only=True),
 )
 # The nodes spin rclpy's EventsExecutor (dispatch in C++; bench/bench_ros.py prints its round-trip rate
@@ -131,7 +133,8 @@ class PlantNode(Node):
             for msg_type, topic in ((Vector3Stamped, I.SYNCHRONOUS), (Vector3Stamped, I.HARMONIC),
                                     (DiagnosticArray, I.DIAGNOSTICS)):
                 name = bag_topic(topic)
-                self.create_subscription(msg_type, topic, lambda data, name=name: self._record(name, self._now_ns(), data),
+                self.create_subscription(msg_type, topic,
+                                         lambda data, name=name: self._record(name, self._now_ns(), data),
                                          100, raw=True)
         self.start_run()
 
@@ -499,7 +502,8 @@ class PlantNode(Node):
         v = self.params.values
         x, y = x + v["sensor_offset_x"], y + v["sensor_offset_y"]
         if v["sensor_noise"]:
-            x, y = x + v["sensor_noise"] * self.rng.standard_normal(), y + v["sensor_noise"] * self.rng.standard_normal()
+            x += v["sensor_noise"] * self.rng.standard_normal()
+            y += v["sensor_noise"] * self.rng.standard_normal()
         if v["sensor_quantum"] and math.isfinite(x) and math.isfinite(y):
             q = v["sensor_quantum"]
             x, y = round(x / q) * q, round(y / q) * q
@@ -644,7 +648,8 @@ class PlantNode(Node):
         if self.mode == "realtime" and self.plant.tick:
             late = self.lateness[np.isfinite(self.lateness)]
             age = self.command_age[np.isfinite(self.command_age)]
-            out.update({"lateness_p50_s": float(np.percentile(late, 50)), "lateness_p99_s": float(np.percentile(late, 99)),
+            out.update({"lateness_p50_s": float(np.percentile(late, 50)),
+                        "lateness_p99_s": float(np.percentile(late, 99)),
                         "late_share": float(np.mean(late > 1.0 / self.rate)),
                         "command_age_p50_s": float(np.percentile(age, 50)) if len(age) else None,
                         "command_age_p99_s": float(np.percentile(age, 99)) if len(age) else None})
@@ -682,8 +687,9 @@ class PlantNode(Node):
         elif self.interference["command_publishers_max"] > 1 or self.interference["sensor_publishers_max"] > 1:
             level, text = DiagnosticStatus.WARN, "interference: more than one controller or plant on the topics"
         else:
-            level, text = DiagnosticStatus.OK, self.end_reason or ("paused" if self.paused else
-                                                                   "waiting for a controller" if self.waiting else "running")
+            text = self.end_reason or ("paused" if self.paused else
+                                       "waiting for a controller" if self.waiting else "running")
+            level = DiagnosticStatus.OK
         sim_t = self.plant.t
         values = {"mode": self.mode, "tick": self.plant.tick, "sim_time_s": sim_t,
                   "realtime_factor": sim_t / self.wall if self.wall > 0 else 0.0,
