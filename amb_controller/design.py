@@ -43,7 +43,8 @@ def design_pd(stiffness: float, damping: float, omega: float, k_v: float, k_s: f
     D is affine in kp and kd, so the two real conditions are solved directly.
     """
     base = PIDGains(0.0, ki, 0.0, derivative_tau, dt, u_max, integral_limit)
-    need = (stiffness + 1j * omega * damping + k_s) / (k_v * hold_and_delay(omega, dt, delay)) - pid_response(base, omega)
+    need = ((stiffness + 1j * omega * damping + k_s) / (k_v * hold_and_delay(omega, dt, delay))
+            - pid_response(base, omega))
     d_only = pid_response(PIDGains(0.0, 0.0, 1.0, derivative_tau, dt, u_max, integral_limit), omega)
     kd = need.imag / d_only.imag
     kp = need.real - kd * d_only.real

@@ -24,7 +24,8 @@ import math
 class SynchronousCompensator:
     """Adaptive harmonic voltage for one two-axis bearing.
 
-    gain: T [m/V] used for the update, a complex number or a 2x2 real matrix; alpha: adaptation gain; period: samples per update (one
+    gain: T [m/V] used for the update, a complex number or a 2x2 real matrix; alpha: adaptation gain;
+    period: samples per update (one
     revolution is best: the mean over it rejects everything but the synchronous component);
     limit: bound on |u| [V]. ``enabled`` can be switched at any sample; when off, the demodulated
     estimate keeps being updated but u is frozen and not applied.

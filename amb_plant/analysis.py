@@ -377,22 +377,20 @@ def analyze_bag(path: str | Path, cfg: Config | None = None, topics: Mapping[str
             if found[key] is None:
                 raise BagError(f"bag {str(path)!r} has no {names[key]} topic (topics: "
                                f"{', '.join(sorted(bag.topics)) or 'none'}); name it with --topics {key}=NAME")
-        want = {"contact": "geometry_msgs/msg/Vector3Stamped", "state": "sensor_msgs/msg/JointState"}
-        for key, msgtype in want.items():
-            if bag.topics[found[key]].msgtype != msgtype:
-                raise BagError(f"bag {str(path)!r}: {found[key]} is {bag.topics[found[key]].msgtype}, "
-                               f"expected {msgtype}")
-        run_cfg = _bag_config(bag, found["config"])
-        source = "bag"
-        if run_cfg is None:
-            run_cfg = cfg if cfg is not None else Config.load(DEFAULT_CONFIG if DEFAULT_CONFIG.is_file() else None)
-            source = "argument" if cfg is not None else "default"
+        contact_topic, state_topic = str(found["contact"]), str(found["state"])
+        want = {contact_topic: "geometry_msgs/msg/Vector3Stamped", state_topic: "sensor_msgs/msg/JointState"}
+        for topic, msgtype in want.items():
+            if bag.topics[topic].msgtype != msgtype:
+                raise BagError(f"bag {str(path)!r}: {topic} is {bag.topics[topic].msgtype}, expected {msgtype}")
+        bag_cfg = _bag_config(bag, found["config"])
+        source = "bag" if bag_cfg is not None else "argument" if cfg is not None else "default"
+        run_cfg: Config = (bag_cfg if bag_cfg is not None else cfg if cfg is not None
+                           else Config.load(DEFAULT_CONFIG if DEFAULT_CONFIG.is_file() else None))
         if overrides:
             run_cfg = run_cfg.with_values(parse_overrides(overrides))
         rate = run_cfg["sim.rate_hz"]
         stream = TouchdownStream(run_cfg, trace_points)
-        contact_topic, state_topic = found["contact"], found["state"]
-        total = bag.topics[contact_topic].count + bag.topics[state_topic].count
+        total = bag.topics[contact_topic].msgcount + bag.topics[state_topic].msgcount
         bar = tqdm(total=total, unit="msg", desc=path.name, disable=not progress, leave=False, mininterval=0.5)
         idx = None
         n = 0
@@ -427,7 +425,7 @@ def analyze_bag(path: str | Path, cfg: Config | None = None, topics: Mapping[str
             if got == 0:
                 bad = f" with finite values ({skipped[key]} non-finite)" if skipped[key] else ""
                 raise BagError(f"bag {str(path)!r} has no messages on {topic}{bad}")
-        counts = {t: info.count for t, info in bag.topics.items()}
+        counts = {t: info.msgcount for t, info in bag.topics.items()}
         warnings = [bag.warning] if bag.warning else []
     if skipped["contact"] or skipped["state"]:
         warnings.append(f"bag {str(path)!r}: skipped {skipped['contact'] + skipped['state']} messages with NaN or "

@@ -21,7 +21,7 @@ import os
 import time
 from contextlib import suppress
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Iterable, Iterator, NamedTuple
+from typing import TYPE_CHECKING, Any, Iterable, Iterator, Literal, NamedTuple
 
 import numpy as np
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
@@ -35,7 +35,7 @@ if TYPE_CHECKING:
     from .results import SimResult
 
 STORAGES = {"mcap": StoragePlugin.MCAP, "sqlite3": StoragePlugin.SQLITE3}
-BAG_VERSION = 9  # rosbag2 metadata version of Jazzy
+BAG_VERSION: Literal[9] = 9  # rosbag2 metadata version of Jazzy
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 
 # rmw's "infinite" duration, as rosbag2 Jazzy writes unset deadline / lifespan / lease durations
@@ -234,10 +234,9 @@ class BagWriter:
     def __enter__(self) -> "BagWriter":
         return self
 
-    def __exit__(self, *exc) -> bool:
+    def __exit__(self, *exc) -> None:
         # close, not abort, on any exception (Ctrl-C included): what was written stays a readable bag
         self.close()
-        return False
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -340,7 +339,7 @@ class TopicInfo(NamedTuple):
 
     name: str
     msgtype: str
-    count: int
+    msgcount: int
 
 
 class BagMessage(NamedTuple):
@@ -379,7 +378,7 @@ class BagReader:
         self._conns: dict[str, list] = {}
         for c in self._reader.connections:
             old = self.topics.get(c.topic)
-            self.topics[c.topic] = TopicInfo(c.topic, c.msgtype, c.msgcount + (old.count if old else 0))
+            self.topics[c.topic] = TopicInfo(c.topic, c.msgtype, c.msgcount + (old.msgcount if old else 0))
             self._conns.setdefault(c.topic, []).append(c)
 
     def find(self, name: str) -> str | None:
@@ -417,9 +416,8 @@ class BagReader:
     def __enter__(self) -> "BagReader":
         return self
 
-    def __exit__(self, *exc) -> bool:
+    def __exit__(self, *exc) -> None:
         self.close()
-        return False
 
 
 def read_bag(path: str | Path, topics: Iterable[str] | None = None, raw: bool = False) -> Iterator[BagMessage]:

@@ -124,6 +124,7 @@ def open_unclosed(path: Path):
     and the one-line warning saying how much it holds. BagError if there is nothing to read."""
     where = f"bag {str(path)!r}"
     file = _storage_file(path)
+    reader: UnclosedMcap | Reader
     try:
         if file.suffix == ".mcap":
             reader = UnclosedMcap(file)

@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 from .analysis import add_parser as add_analyze_parser
+from .bag_repair import add_parser as add_bag_parser
 from .bag import BagError
 from .events import OUTCOMES
 from .exitcodes import CONTROLLER_LOST, FAILED, INTERRUPTED, OK
@@ -159,8 +160,11 @@ def cmd_node(args) -> int:
 def cmd_experiment(args) -> int:
     from .jsonio import dumps
     from .nodes.experiment import ExperimentError, run_experiment
+    from .preflight import check
 
     cfg = _config(args)
+    for line in [*cfg.notes, *check(cfg)]:   # refused here (exit 2) before any process starts
+        warn(line)
     try:
         summary = run_experiment(cfg, args.mode, progress=sys.stderr.isatty() and not args.json, bag=args.bag,
                                  storage=args.storage, force=args.force, controller=args.controller,
@@ -191,15 +195,16 @@ def experiment_exit(summary: dict, tolerate_controller_loss: bool) -> tuple[int,
                 f"{summary.get('sensor_publishers_max')} on amb/sensor, {summary.get('duplicate_commands')} "
                 "duplicate answers: another controller or plant shares this ROS domain and namespace")
         return FAILED, note
-    if end.startswith("controller lost") or summary.get("controller_lost"):
-        losses = summary.get("controller_losses") or []
-        first = losses[0]["start_s"] if losses else summary.get("sim_time_s")
-        note = (f"{end if end.startswith('controller lost') else 'controller lost'}: first at t = {first:.6g} s, "
-                f"{summary.get('controller_lost_ticks', 0)} ticks without an answer")
-        if tolerate_controller_loss and not end.startswith(("controller lost", "stopped")):
+    if end.startswith("controller lost"):
+        return CONTROLLER_LOST, f"{end}; the run was stopped there (--tolerate-controller-loss runs on)"
+    if summary.get("controller_lost"):
+        losses = summary["controller_losses"]
+        note = (f"controller lost {len(losses)} time(s), first at t = {losses[0]['start_s']:.6g} s, "
+                f"{summary['controller_lost_ticks']} ticks without an answer")
+        if tolerate_controller_loss and end == "completed":
             return OK, note + " (tolerated)"
         return CONTROLLER_LOST, note + ("" if tolerate_controller_loss else
-                                        " (--tolerate-controller-loss to accept a run with a lost controller)")
+                                        " (--tolerate-controller-loss accepts such a run)")
     return (OK, "") if end == "completed" else (FAILED, f"the run ended: {end}")
 
 
@@ -256,6 +261,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="a controller that dies or stops answering is reported, and the run goes on (exit 0)")
     p.set_defaults(func=cmd_experiment)
     add_analyze_parser(sub)
+    add_bag_parser(sub)
     p = sub.add_parser("params", help="list every parameter, unit and allowed range")
     p.set_defaults(func=cmd_params)
     return ap

@@ -46,7 +46,8 @@ def hertz_constants(R_r: float, R_b: float, l_b: float, c_r: float,
 
 def hertz_of(cfg) -> Hertz:
     """hertz_constants for the rotor and bearing data of an amb_plant Config."""
-    return hertz_constants(cfg["R_r"], cfg["R_b"], cfg["l_b"], cfg["c_r"], cfg["E_r"], cfg["E_b"], cfg["nu_r"], cfg["nu_b"])
+    return hertz_constants(cfg["R_r"], cfg["R_b"], cfg["l_b"], cfg["c_r"], cfg["E_r"], cfg["E_b"], cfg["nu_r"],
+                           cfg["nu_b"])
 
 
 @njit(cache=True)

@@ -3,18 +3,18 @@
 Every message is stamped with logical time: sample k is at t_k = k / sim.rate_hz, stamp nanoseconds
 ``stamp_ns(k, rate)``. Topic names are relative, so a namespace or remap moves them all.
 
-| topic              | type                          | fields (SI units)                                                    |
-|--------------------|-------------------------------|----------------------------------------------------------------------|
-| /clock             | rosgraph_msgs/Clock           | logical time of the current sample (best effort)                     |
-| amb/sensor         | sensor_msgs/JointState        | SENSOR_JOINTS; position [m, m, rad], velocity [nan, nan, rad/s]      |
-| amb/command        | geometry_msgs/Vector3Stamped  | vector.x, vector.y = V_cx, V_cy [V]; stamp = the sample it answers   |
-| amb/contact        | geometry_msgs/Vector3Stamped  | x = f_c [N] at t_k, y = peak f_c over tick k [N], z = share in contact |
-| amb/state          | sensor_msgs/JointState        | STATE_JOINTS; position [m], velocity [m/s]; true state at t_k        |
-| amb/flash_temperature | sensor_msgs/Temperature    | ambient + Blok flash rise (eqs 10-11) [deg C], while in contact      |
-| amb/synchronous    | geometry_msgs/Vector3Stamped  | controller: x, y = u_r, v_r (eq 9) [m], z = phase lag [deg]          |
-| amb/harmonic       | geometry_msgs/Vector3Stamped  | controller: x, y = harmonic voltage coefficient [V], z = 1 if on     |
-| amb/config         | std_msgs/String               | JSON object of the plant's parameters (params keys); transient local |
-| /diagnostics       | diagnostic_msgs/DiagnosticArray | plant and controller status, about 1 Hz wall time                  |
+| topic | type | fields (SI units) |
+|---|---|---|
+| /clock | rosgraph_msgs/Clock | logical time of the current sample (best effort) |
+| amb/sensor | sensor_msgs/JointState | SENSOR_JOINTS; position [m, m, rad], velocity [nan, nan, rad/s] |
+| amb/command | geometry_msgs/Vector3Stamped | vector.x, vector.y = V_cx, V_cy [V]; stamp = the sample it answers |
+| amb/contact | geometry_msgs/Vector3Stamped | x = f_c [N] at t_k, y = peak f_c over tick k [N], z = share in contact |
+| amb/state | sensor_msgs/JointState | STATE_JOINTS; position [m], velocity [m/s]; true state at t_k |
+| amb/flash_temperature | sensor_msgs/Temperature | ambient + Blok flash rise (eqs 10-11) [deg C], while in contact |
+| amb/synchronous | geometry_msgs/Vector3Stamped | controller: x, y = u_r, v_r (eq 9) [m], z = phase lag [deg] |
+| amb/harmonic | geometry_msgs/Vector3Stamped | controller: x, y = harmonic voltage coefficient [V], z = 1 if on |
+| amb/config | std_msgs/String | JSON object of the plant's parameters (params keys); transient local |
+| /diagnostics | diagnostic_msgs/DiagnosticArray | plant and controller status, about 1 Hz wall time |
 
 amb/sensor, amb/command, amb/contact and amb/state are reliable, keep last 1000 (lockstep loses nothing).
 """

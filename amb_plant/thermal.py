@@ -83,12 +83,12 @@ def flash_integral(S: float, pe: float) -> float:
         raise ValueError(f"S = {S:g} must lie inside the zone |S| <= Pe = {pe:g}")
     # below u = -40 the kernel is < 1e-34 of its peak: the range starts there
     lo = math.asin(max(-1.0, min(1.0, (-40.0 - S) / pe)))
-    edges = {lo, math.pi / 2}
+    found = {lo, math.pi / 2}
     for u in (0.0, -3.0, 3.0, 30.0, 300.0):  # u = 0 is the log singularity; the rest resolve the peak
         x = (u - S) / pe
         if -1.0 < x < 1.0 and math.asin(x) > lo:
-            edges.add(math.asin(x))
-    edges = sorted(edges)
+            found.add(math.asin(x))
+    edges = sorted(found)
 
     def f(phi: float) -> float:
         c = math.cos(phi)

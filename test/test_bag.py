@@ -83,7 +83,7 @@ def test_corrupt_bag_is_a_one_line_bag_error(tmp_path, result, storage):
 def test_one_contact_and_one_state_message_per_tick(tmp_path, result):
     n, delay = result.ticks, result.cfg["controller.delay_samples"]
     with BagReader(write_result_bag(result, tmp_path / "full")) as bag:
-        counts = {name: info.count for name, info in bag.topics.items()}
+        counts = {name: info.msgcount for name, info in bag.topics.items()}
         read = {name: 0 for name in bag.topics}
         ticks = {name: [] for name in bag.topics}
         for m in bag.messages():
@@ -96,7 +96,7 @@ def test_one_contact_and_one_state_message_per_tick(tmp_path, result):
     for name in ("/amb/contact", "/amb/state", "/amb/sensor"):
         assert ticks[name] == list(range(n))  # one per tick, in order, stamped with the tick's logical time
     with BagReader(write_result_bag(result, tmp_path / "dec", state_decimation=7)) as bag:
-        assert bag.topics["/amb/state"].count == math.ceil(n / 7) and bag.topics["/amb/contact"].count == n
+        assert bag.topics["/amb/state"].msgcount == math.ceil(n / 7) and bag.topics["/amb/contact"].msgcount == n
 
 
 def test_sqlite3_and_mcap_give_the_same_summary(tmp_path, result):

@@ -150,7 +150,7 @@ def test_a_full_disk_is_one_line_and_what_was_written_is_recovered(tmp_path):
     assert "was not closed" in warning
     assert reindex(path).messages == len(ticks)
     with BagReader(path) as bag:
-        assert bag.warning is None and bag.topics["/amb/state"].count == len(ticks)
+        assert bag.warning is None and bag.topics["/amb/state"].msgcount == len(ticks)
 
 
 def _amb(argv, *parsers):

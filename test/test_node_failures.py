@@ -178,3 +178,17 @@ def test_external_controller_example_stops_quietly_on_ctrl_c(procs):
     p.send_signal(signal.SIGINT)
     assert wait_exit(p, 30.0) == 0
     assert "Traceback" not in log_of(p)
+
+
+def test_a_diverging_lockstep_run_stops_with_its_own_outcome(procs, tmp_path):
+    """Issue 8.6 over ROS: one RK4 substep per tick is unstable for the bearing on its mount (h |lambda| =
+    12.7 > 2.8), so the state blows up; the plant stops, says when, and exits 3 with standard JSON."""
+    summary = tmp_path / "summary.json"
+    plant = procs.node("plant", {"sim.substeps": 1, "sim.duration": 0.3, "sim.window": 0.1, "exit_at_end": True,
+                                 "summary_path": str(summary)})
+    procs.node("controller", {})
+    assert wait_exit(plant, 60.0) == 3
+    text = summary.read_text()
+    assert "NaN" not in text and "Infinity" not in text
+    s = json.loads(text)
+    assert s["outcome"] == "diverged" and s["end"].startswith("diverged") and 0.0 < s["diverged_at_s"] < 0.3

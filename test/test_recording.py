@@ -17,6 +17,7 @@ from rostest import ROOT, ros_env
 CASE = Config.load("config/case_study.yaml", ["sim.duration=0.3", "sim.window=0.1"])
 TICKS = 3000
 WALL_ONLY = {"wall_time_s", "realtime_factor"}
+NOT_IN_A_BAG = WALL_ONLY | {"end"}  # a bag holds logical time, not how the run ended
 
 
 @pytest.fixture(scope="module")
@@ -35,7 +36,7 @@ def bags(tmp_path_factory):
 
 def counts(path) -> dict:
     with BagReader(path) as bag:
-        return {name: info.count for name, info in bag.topics.items()}
+        return {name: info.msgcount for name, info in bag.topics.items()}
 
 
 def test_lockstep_bag_holds_one_sensor_and_one_command_per_tick(bags):
@@ -50,7 +51,7 @@ def test_analysed_bag_equals_the_headless_core(bags):
     out, _ = bags
     expected = simulate(CASE).summary()
     got = analyze_bag(out / "mcap").summary()
-    for key in expected.keys() - WALL_ONLY:
+    for key in expected.keys() - NOT_IN_A_BAG:
         if isinstance(expected[key], float):
             assert got[key] == pytest.approx(expected[key], rel=1e-12, abs=1e-15), key
         else:

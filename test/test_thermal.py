@@ -29,7 +29,10 @@ def test_profile_equals_direct_superposition_of_moving_line_sources():
 
     for x, rise in zip(res.s_over_a[1:-1], res.temperature_rise_K[1:-1]):
         s = x * a
-        g = lambda sp: q_b(sp) * math.exp(U * (s - sp) / (2 * kap)) * k0(U * abs(s - sp) / (2 * kap)) / (2 * math.pi * K)
+
+        def g(sp, s=s):
+            return q_b(sp) * math.exp(U * (s - sp) / (2 * kap)) * k0(U * abs(s - sp) / (2 * kap)) / (2 * math.pi * K)
+
         direct = quad(g, -a, s, limit=200)[0] + quad(g, s, a, limit=200)[0]
         assert rise == pytest.approx(direct, rel=1e-5)
 

@@ -142,7 +142,8 @@ class PlantNode(Node):
     def start_run(self) -> None:
         """(Re)start at tick 0 from the current parameters; counters, episodes and the bag are per run."""
         cfg = self.cfg = self.params.config
-        for note in preflight(cfg):
+        self.notes = [*cfg.notes, *preflight(cfg)]
+        for note in self.notes:
             self.get_logger().warning(note)
         self.plant = Plant(cfg)
         self.n = int(round(cfg["sim.duration"] * cfg["sim.rate_hz"]))
@@ -392,9 +393,9 @@ class PlantNode(Node):
             self._apply_shock(self.queued_shock)
         m = min(len(self.chunk), self.n - k)
         rows = self.chunk[:m]
-        if self.law is None:
-            K.run_pid(self.plant.state, self.plant.p, self.gains, self.pid_x, self.pid_y, self.delay, k, m,
-                      self.kick_tick, self.kick[0], self.kick[1], self.plant.monitor, self.plant.episodes, rows)
+        if self.law is None:   # the compiled loop stops early at a diverged tick: it returns the ticks done
+            m = K.run_pid(self.plant.state, self.plant.p, self.gains, self.pid_x, self.pid_y, self.delay, k, m,
+                          self.kick_tick, self.kick[0], self.kick[1], self.plant.monitor, self.plant.episodes, rows)
             self.plant.tick = k + m
         else:
             for j in range(m):
@@ -405,6 +406,12 @@ class PlantNode(Node):
                     command, self.pending = self.pending, command
                 self.plant.record(rows[j])
                 self.plant.step_recorded(rows[j], *command)
+                if math.isfinite(self.plant.diverged_at):
+                    m = j + 1
+                    break
+        rows = rows[:m]
+        if not m:
+            return
         self.record.commit_rows(k, rows)
         self._publish_windows(k, rows)
         self.executor_.spin_once(timeout_sec=0.0)
@@ -635,7 +642,8 @@ class PlantNode(Node):
         out = {"mode": self.mode, "end": self.end_reason or "running", "controller_law": self.law_name()}
         p = self.plant
         if p.tick:
-            out.update(self.record.summary(p.episode_count, p.in_contact, self.wall))
+            out.update(self.record.summary(p.episode_count, p.in_contact, self.wall, diverged_at=p.diverged_at,
+                                           notes=self.notes))
             out["episodes"] = episodes_as_dicts(p.episode_table())
         out["ticks_per_s"] = self.plant.tick / self.wall if self.wall > 0 else 0.0
         out.update(self.protocol.report(self.rate))
