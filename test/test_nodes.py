@@ -107,14 +107,16 @@ def test_bad_commands_are_rejected_and_counted(procs, client, tmp_path):
         cmd = Vector3Stamped()
         cmd.header.stamp = msg.header.stamp
         cmd.vector.x = math.nan if k == 10 else 1000.0 if k == 20 else 0.0
-        pub.publish(cmd)
-        if k == 30:
-            pub.publish(cmd)    # answered twice: the second is a duplicate
-        if k == 40:             # a command for the next sample, before it is published (issue 8.2)
+        if k == 40:
+            # a command for the next sample, sent before the answer the plant waits for (so it surely
+            # arrives before sample 41 is out): it names a sample nobody has seen (issue 8.2)
             early = Vector3Stamped()
             early.header.stamp.sec, early.header.stamp.nanosec = divmod(stamp_ns(k + 1, 10_000.0), 10**9)
             early.vector.x = 10.0
             pub.publish(early)
+        pub.publish(cmd)
+        if k == 30:
+            pub.publish(cmd)    # answered twice: the second is a duplicate
 
     client.node.create_subscription(JointState, "amb/sensor", answer, RELIABLE)
     client.spin_until(lambda: plant.poll() is not None, 60.0, "the plant to finish")
