@@ -40,7 +40,7 @@ from .bag import BagError, BagReader, stamp_of
 from .events import classify
 from .frames import phase_lag_deg, synchronous_vector
 from .params import BY_KEY, Config, ParameterError, resolve
-from .results import contact_law_limit
+from .results import validity_flags
 
 DEFAULT_CONFIG = Path(__file__).resolve().parent.parent / "config" / "case_study.yaml"
 TRACE_POINTS = 20000  # bound on the figure trace (buckets)
@@ -249,16 +249,9 @@ class TouchdownStream:
     def flags(self) -> dict:
         """``amb sim``'s flags from the run-wide peak force and displacement, with a warning line each;
         a bag records neither how the run ended nor a divergence time (``end``, ``diverged_at_s`` None)."""
-        c_m, f_law = float(self.cfg["c_m"]), contact_law_limit(self.cfg)
-        beyond_amb = bool(self.n_state and not self.max_disp < c_m)
-        beyond_law = bool(self.n_contact and self.peak > f_law)
-        warnings = []
-        if beyond_amb:
-            warnings.append(f"the rotor left the magnetic bearing clearance: max displacement {self.max_disp:.4g} m "
-                            f"> c_m = {c_m:g} m (the model has no stator contact)")
-        if beyond_law:
-            warnings.append(f"peak contact force {self.peak:.4g} N is beyond the contact law's valid range "
-                            f"({f_law:.4g} N; eq 3 continued along its tangent there)")
+        # no state or contact messages: no displacement or force to flag
+        beyond_amb, beyond_law, warnings = validity_flags(self.cfg, self.peak if self.n_contact else 0.0,
+                                                          self.max_disp if self.n_state else 0.0)
         return {"diverged_at_s": None, "beyond_amb_clearance": beyond_amb, "beyond_contact_law": beyond_law,
                 "warnings": warnings, "end": None, "controller_law": self.cfg["controller.law"]}
 

@@ -136,18 +136,12 @@ def summarize(cfg: Config, window: np.ndarray, *, peak: float, max_displacement:
     sv = synchronous_vector(t, x, y, cfg["Omega"], cfg["phi"]) if len(t) else SyncVector(*[math.nan] * 4)
     sim_time = ticks / cfg["sim.rate_hz"]
     diverged = not math.isnan(diverged_at)
-    c_m, f_law = cfg["c_m"], contact_law_limit(cfg)
-    beyond_amb, beyond_law = not max_displacement < c_m, peak > f_law
     warnings = [*cfg.notes, *notes]
     if diverged:
         warnings.append(f"the run diverged at t = {diverged_at:.6g} s (a non-finite state or a displacement beyond "
                         f"R_b = {cfg['R_b']:g} m): outcome diverged, values up to then")
-    if beyond_amb:
-        warnings.append(f"the rotor left the magnetic bearing clearance: max displacement {max_displacement:.4g} m "
-                        f"> c_m = {c_m:g} m (the model has no stator contact)")
-    if beyond_law:
-        warnings.append(f"peak contact force {peak:.4g} N is beyond the contact law's valid range ({f_law:.4g} N;"
-                        " eq 3 continued along its tangent there)")
+    beyond_amb, beyond_law, lines = validity_flags(cfg, peak, max_displacement)
+    warnings += lines
     return {
         "peak_contact_force_N": peak,
         "steady_contact_force_N": _mean(window[:, K.R_FC]),
@@ -167,6 +161,21 @@ def summarize(cfg: Config, window: np.ndarray, *, peak: float, max_displacement:
         "realtime_factor": sim_time / wall_time_s if wall_time_s > 0 else math.inf,
         "warnings": warnings,
     }
+
+
+def validity_flags(cfg: Config, peak: float, max_displacement: float) -> tuple[bool, bool, list[str]]:
+    """Whether the rotor left the magnetic-bearing clearance c_m (max displacement [m]) and whether the
+    contact force went beyond the contact law's valid range (peak [N]), with a warning line for each."""
+    c_m, f_law = cfg["c_m"], contact_law_limit(cfg)
+    beyond_amb, beyond_law = not max_displacement < c_m, peak > f_law
+    lines = []
+    if beyond_amb:
+        lines.append(f"the rotor left the magnetic bearing clearance: max displacement {max_displacement:.4g} m "
+                     f"> c_m = {c_m:g} m (the model has no stator contact)")
+    if beyond_law:
+        lines.append(f"peak contact force {peak:.4g} N is beyond the contact law's valid range ({f_law:.4g} N;"
+                     " eq 3 continued along its tangent there)")
+    return beyond_amb, beyond_law, lines
 
 
 def _mean(a: np.ndarray) -> float:
