@@ -65,7 +65,7 @@ class CommandProtocol:
     losses: list = field(default_factory=list)
     resync: bool = False
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         if self.policy not in POLICIES:
             raise ValueError(f"timeout_policy = {self.policy!r} is not allowed: one of {', '.join(POLICIES)}")
         self._answers: dict[int, tuple[float, float]] = {}
