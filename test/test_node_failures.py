@@ -34,12 +34,14 @@ def test_two_concurrent_experiments_on_one_domain_give_the_headless_numbers(doma
             assert out[key] == expected[key], key
 
 
-def test_a_second_controller_on_the_topics_is_flagged(procs, tmp_path):
+def test_a_second_controller_on_the_topics_is_flagged(procs, client, tmp_path):
     summary = tmp_path / "summary.json"
     plant = procs.node("plant", {**QUIET, "sim.duration": 0.2, "sim.window": 0.1, "exit_at_end": True,
-                                 "summary_path": str(summary), "diagnostics_period": 0.05})
+                                 "summary_path": str(summary), "diagnostics_period": 0.05, "start_paused": True})
     procs.node("controller", QUIET, name="one")
     procs.node("controller", QUIET, name="two")
+    client.spin_until(lambda: client.node.count_publishers("/amb/command") == 2, 60.0, "both controllers")
+    assert client.call(SetBool, "/plant/pause", SetBool.Request(data=False)).success
     assert wait_exit(plant, 60.0) == 0
     s = read_json(summary)
     assert s["interference"] is True and s["command_publishers_max"] == 2 and s["duplicate_commands"] > 0
