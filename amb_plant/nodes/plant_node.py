@@ -465,13 +465,11 @@ class PlantNode(Node):
     def _close_bag(self) -> None:
         """Close the bag, reporting (not raising) a failure to finish it: what was written stays readable
         as far as the storage allows (``amb bag reindex`` repairs a bag that could not be closed)."""
-        bag, self.bag = self.bag, None
         try:
-            for ns, msg in self.received:
-                bag.write(bag_topic(I.COMMAND), ns, serialize_message(msg))
-            self.received.clear()
+            self._flush_received()
         except BagError as exc:
             self.get_logger().error(str(exc))
+        bag, self.bag = self.bag, None
         try:
             bag.close()
             self.get_logger().info(f"bag {bag.path} closed")
