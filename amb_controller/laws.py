@@ -6,8 +6,9 @@ amb_plant.simulate). The ROS controller node, ``amb sim`` and the plant's intern
 through ``build``; a new law is a new module plus one line in ``LAWS``.
 
 ``compiled(cfg)`` says when the numba PID inside amb_plant's kernel computes exactly what the law does
-(the PID with harmonic compensation off): then the headless loops use it; otherwise they call the law
-interpreted, once per tick.
+(the PID with harmonic compensation off, reading an ideal sensor: the kernel's PID reads the true
+displacement): then the headless loops use it; otherwise they call the law interpreted, once per tick, on
+the sensor's reading (amb_plant.sensor).
 """
 
 from __future__ import annotations
@@ -32,5 +33,8 @@ def build(cfg):
 
 
 def compiled(cfg) -> bool:
-    """True when amb_plant's compiled PID equals the configured law bit for bit."""
-    return cfg["controller.law"] == "pid" and not cfg["controller.harmonic"]
+    """True when amb_plant's compiled PID equals the configured law bit for bit: the PID without harmonic
+    compensation, and an ideal sensor (amb_plant.sensor.SensorModel.ideal)."""
+    from amb_plant.sensor import SensorModel
+
+    return cfg["controller.law"] == "pid" and not cfg["controller.harmonic"] and SensorModel.from_config(cfg).ideal

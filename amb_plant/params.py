@@ -25,7 +25,11 @@ class ParameterError(ValueError):
 
 @dataclass(frozen=True)
 class Param:
-    """One setting: its key, default, SI unit, closed/open range and the paper's symbol."""
+    """One setting: its key, default, SI unit, closed/open range and the paper's symbol.
+
+    ``smallest``: for a non-negative setting where 0 means "off", the smallest nonzero value allowed
+    (the range then reads ``0 or [smallest, hi]``).
+    """
 
     key: str
     default: Any
@@ -38,12 +42,15 @@ class Param:
     hi_open: bool = False
     kind: type = float
     choices: tuple = ()
+    smallest: float = 0.0
 
     def range_text(self) -> str:
         if self.choices:
             return "one of " + ", ".join(map(str, self.choices))
         if self.kind is bool:
             return "true or false"
+        if self.smallest:
+            return f"0 or [{_fmt(self.smallest)}, {_fmt(self.hi)}]" + (f" {self.unit}" if self.unit else "")
         left = "(" if self.lo_open else "["
         right = ")" if self.hi_open else "]"
         return f"{left}{_fmt(self.lo)}, {_fmt(self.hi)}{right}" + (f" {self.unit}" if self.unit else "")
@@ -76,6 +83,7 @@ class Param:
             not math.isfinite(v)
             or v < self.lo or v > self.hi
             or (self.lo_open and v == self.lo) or (self.hi_open and v == self.hi)
+            or (v != 0 and abs(v) < self.smallest)
         )
         if bad:
             raise ParameterError(f"{name} = {value!r} is out of range: allowed {self.range_text()}")
@@ -160,6 +168,14 @@ SCHEMA: tuple[Param, ...] = (
       doc="RK4 substeps per tick (0 = automatic, see amb_plant.plant.auto_substeps)", kind=int),
     P("sim.window", 0.1, "s", hi=1e6, doc="end window for steady values and the outcome (clamped to sim.duration)",
       **_POS),
+    # displacement sensor (amb_plant.sensor): what the controller reads; amb/state and the summary keep the
+    # true displacement. Per sample: add the offset, then white noise, then round to the quantum.
+    P("sensor.noise", 0.0, "m", lo=0.0, hi=0.01, doc="standard deviation of white sensor noise (0 = none)"),
+    P("sensor.quantum", 0.0, "m", lo=0.0, hi=0.01, smallest=1e-12,
+      doc="sensor resolution: readings rounded to multiples of it (0 = continuous)"),
+    P("sensor.offset_x", 0.0, "m", lo=-0.01, hi=0.01, doc="sensor offset on x (added to the true x_r)"),
+    P("sensor.offset_y", 0.0, "m", lo=-0.01, hi=0.01, doc="sensor offset on y (added to the true y_r)"),
+    P("sensor.seed", 0, "", lo=0, hi=2**31 - 1, doc="seed of the sensor noise (numpy default_rng)", kind=int),
     # flash temperature, eqs 10-11
     P("flash.f_c", 15000.0, "N", hi=1e7, doc="steady normal contact force", symbol="f_c", **_POS),
     P("flash.omega_c", 0.0, "rad/s", lo=0.0, hi=1e6, doc="angular slip speed (0 = use |rotor.speed|)"),

@@ -1,5 +1,9 @@
 """Headless closed-loop runs: the plant with the PID law in-kernel, or with any Python controller.
 
+The controller reads the displacement through the sensor model (amb_plant.sensor, sensor.* keys); the
+record and the summary hold the true state. The in-kernel PID reads the true displacement, so it runs only
+with an ideal sensor (amb_controller.laws.compiled); otherwise the law runs interpreted per tick.
+
 Records: up to RECORD_CAP ticks every tick is kept (14 float64 columns, 470 MB at the cap, 419 s at
 10 kHz); a longer run keeps an exact summary through results.RunningRecord (run-wide peak force and
 displacement, the last sim.window of ticks) and a record of one row per ``decimation(cfg)`` ticks.
@@ -22,6 +26,7 @@ from .params import Config
 from .plant import Plant, Sample
 from .preflight import check
 from .results import RunningRecord, SimResult
+from .sensor import SensorModel
 
 Controller = Callable[[Sample], "tuple[float, float]"]
 CHUNK = 2000  # ticks per compiled call: keeps Ctrl-C and the progress bar responsive
@@ -44,8 +49,13 @@ def controller_label(cfg: Config) -> str:
 
 
 def pre_run_notes(cfg: Config) -> list[str]:
-    """preflight.check (raises ParameterError for a run it refuses) and what a long run's record keeps."""
+    """preflight.check (raises ParameterError for a run it refuses), a non-ideal sensor, and what a long
+    run's record keeps."""
     notes = check(cfg)
+    sensor = SensorModel.from_config(cfg)
+    if not sensor.ideal:
+        notes.append(f"sensor: {sensor.text()}: the controller reads these, the record and summary hold the "
+                     "true displacement")
     d = decimation(cfg)
     if d > 1:
         notes.append(f"{ticks_of(cfg)} ticks exceed the record cap of {RECORD_CAP}: the summary stays exact, the "
@@ -57,11 +67,13 @@ def simulate(cfg: Config, controller: Controller | None = None, *, progress: boo
     """Run ``sim.duration`` seconds from eq 8's initial conditions, applying the configured shock.
 
     With ``controller=None`` the configured law runs (``controller.law``, amb_controller.laws): inside
-    the compiled loop when laws.compiled(cfg) (the PID without harmonic compensation), otherwise
-    interpreted once per tick. Otherwise ``controller(sample) -> (v_cx, v_cy)`` is called every tick;
-    either way the command answering sample k is applied during tick k + controller.delay_samples (zero
-    until then). The run stops early if the state diverges (end "diverged") and on Ctrl-C (end
-    "interrupted"), returning what was computed. ParameterError before the run if preflight refuses it.
+    the compiled loop when laws.compiled(cfg) (the PID without harmonic compensation, ideal sensor),
+    otherwise interpreted once per tick. Otherwise ``controller(sample) -> (v_cx, v_cy)`` is called every
+    tick. An interpreted law or ``controller`` gets the sample with x, y as the sensor model reads them
+    (one SensorModel.read per tick, from the seed's first draw). Either way the command answering sample
+    k is applied during tick k + controller.delay_samples (zero until then). The run stops early if the
+    state diverges (end "diverged") and on Ctrl-C (end "interrupted"), returning what was computed.
+    ParameterError before the run if preflight refuses it.
     """
     notes = pre_run_notes(cfg)
     plant = Plant(cfg)
@@ -70,7 +82,10 @@ def simulate(cfg: Config, controller: Controller | None = None, *, progress: boo
     label = "external" if controller is not None else controller_label(cfg)
     if controller is None and not laws.compiled(cfg):
         controller = laws.build(cfg)
-    loop = _Compiled(plant, kick_tick, kick) if controller is None else _Interpreted(plant, controller, kick_tick, kick)
+    if controller is None:
+        loop: _Compiled | _Interpreted = _Compiled(plant, kick_tick, kick)
+    else:
+        loop = _Interpreted(plant, controller, SensorModel.from_config(cfg), kick_tick, kick)
     d = decimation(cfg)
     keep = _Full(n) if d == 1 else _Decimated(cfg, n, d)
     bar = tqdm(total=n, unit="tick", disable=not progress, desc="sim", leave=False)
@@ -118,10 +133,12 @@ class _Compiled:
 
 
 class _Interpreted:
-    """A Python controller called once per tick on the plant's sample."""
+    """A Python controller called once per tick on the plant's sample as ``sensor`` reads it."""
 
-    def __init__(self, plant: Plant, controller: Controller, kick_tick: int, kick: tuple[float, float]):
+    def __init__(self, plant: Plant, controller: Controller, sensor: SensorModel, kick_tick: int,
+                 kick: tuple[float, float]):
         self.plant, self.controller, self.kick_tick, self.kick = plant, controller, kick_tick, kick
+        self.sensor = None if sensor.ideal else sensor   # an ideal one reads the true state: 0.5 us a tick saved
         self.delay = plant.cfg["controller.delay_samples"]
         self.pending = (0.0, 0.0)
         self.done = 0
@@ -131,7 +148,11 @@ class _Interpreted:
         for j, row in enumerate(rows):
             if k0 + j == self.kick_tick:
                 p.add_velocity(*self.kick)
-            command = self.controller(p.sample())
+            sample = p.sample()
+            if self.sensor is not None:
+                x, y = self.sensor.read(sample.x, sample.y)
+                sample = sample._replace(x=x, y=y)
+            command = self.controller(sample)
             if self.delay:
                 command, self.pending = self.pending, command
             p.record(row)
