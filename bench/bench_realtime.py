@@ -1,0 +1,377 @@
+"""Benchmark (not a test): realtime mode at 10 kHz, the project's plant against a bare rclpy loop doing the
+same I/O, all in one command. It reports; it asserts nothing (exit code 0 whatever the figures).
+
+    python bench/bench_realtime.py [--seconds 10] [--cases bare,pair,pair-reliable,plant,experiment]
+
+Cases (one table row each; --cases selects a subset, default all):
+
+- ``bare``: a bare rclpy loop alone, in this process: a node with a JointState publisher on bench/sensor
+  (joints rotor_x, rotor_y, rotor_spin; reliable, keep last 1) and a Vector3Stamped subscription on
+  bench/command (best effort, keep last 1000: the loop drains it every tick, so the depth only buffers a
+  slow tick, and best effort means the reader never holds the writer up with acknowledgements). Paced by
+  busy-waiting on time.perf_counter to t0 + k / 10 kHz (t0 taken right before tick 0; a late tick starts
+  at once, none is skipped). Each tick: drain the commands with non-blocking
+  ``sub.handle.take_message(Vector3Stamped, False)`` calls, holding the newest valid one (stamp of a
+  sample already published, newer than the one held); 5 us of busy-spin stand-in work; publish ONE
+  pre-serialized JointState as bytes, its stamp and positions patched in place with struct.pack_into
+  at offsets found by serialising marker values. No executor; gc frozen and disabled during the loop.
+  Self-contained: nothing of amb_plant is imported for the bare cases.
+- ``pair``: the same loop plus a bare answering controller (this file, hidden flag --bare-controller),
+  a separate process: subscription to bench/sensor best effort keep last 1, blocking on an rcl wait set
+  (as rclpy.wait_for_message does; it leaves the CPU to the loop and the DDS threads on a 2-core box:
+  a busy non-blocking-take controller, tried, made 60-90 % of the loop's ticks late there),
+  then draining with non-blocking raw takes and answering every sample taken with a PRE-SERIALIZED
+  Vector3Stamped (bytes) carrying that sample's stamp (copied byte for byte from the raw sample) on
+  bench/command, best effort keep last 1000.
+- ``pair-reliable``: the same controller with a reliable keep-last-100 sensor subscription: a controller
+  that cannot keep up then works through a queue of old samples, and the command age grows to the depth.
+- ``plant``: the project's plant node alone, realtime mode, not waiting for a controller
+  (``python -m amb_plant.nodes.plant_node --ros-args -p mode:=realtime -p wait_for_controller:=false
+  -p exit_at_end:=true -p summary_path:=... -p sim.duration:=SECONDS``); figures from its JSON summary.
+- ``experiment``: the project's plant and controller, ``run_experiment(cfg, "realtime")`` as
+  bench/bench_ros.py calls it; figures from the summary it returns.
+A project case that fails (the node not ready: an unknown parameter, ...) prints the reason in its row
+and the bench goes on; summary keys missing print "-" and are named at the end of the row.
+
+Columns: ticks/s = ticks run / wall time from t0 to the end of the last tick; lateness = tick start time
+minus due time (p50 / p99 / max, us); late % = share of ticks started more than one period (100 us) late;
+answered % = distinct sample stamps that were the held (newest valid) command at some tick / samples
+published; age = tick - stamp tick of the command held at that tick (p50 / p99, ticks; over the ticks
+that hold a command; the earliest an answer can be applied is the next tick, age 1). "-" = not
+applicable (no controller) or not reported. Below the table: the targets next to the figures, as
+ratios computed in this run (plant + project controller against the bare best-effort pair).
+
+DDS stays on loopback (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST) in a domain of its own (ROS_DOMAIN_ID
+if set, else a random one in 101-200). The machine's load changes the figures a lot: take them on a
+quiet machine (the header prints the core count and the load average).
+"""
+
+from __future__ import annotations
+
+import argparse
+import gc
+import json
+import os
+import random
+import signal
+import struct
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+RATE_HZ = 10_000
+PERIOD_S = 1.0 / RATE_HZ
+STAMP_STEP_NS = 1_000_000_000 // RATE_HZ     # stamp of tick k = k * 100 000 ns (logical time)
+WORK_S = 5e-6                                # stand-in for the plant's computation per tick
+JOINTS = ["rotor_x", "rotor_y", "rotor_spin"]
+SENSOR_TOPIC, COMMAND_TOPIC = "bench/sensor", "bench/command"
+CASES = ("bare", "pair", "pair-reliable", "plant", "experiment")
+LABELS = {"bare": "bare loop alone", "pair": "bare pair, best effort depth 1",
+          "pair-reliable": "bare pair, reliable depth 100", "plant": "project plant alone",
+          "experiment": "project plant + controller"}
+KEYS = ("ticks_per_s", "lateness_p50_s", "lateness_p99_s", "lateness_max_s", "late_share", "answered_share",
+        "command_age_p50_ticks", "command_age_p99_ticks")
+MATCH_TIMEOUT_S = 30.0
+
+
+def qos(kind: str):
+    """QoS profiles of the bare cases: 'sensor' (loop's publisher), 'command' (both ends of bench/command),
+    'best-effort' / 'reliable' (the controller's sensor subscription)."""
+    from rclpy.qos import QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy
+
+    rel, be = QoSReliabilityPolicy.RELIABLE, QoSReliabilityPolicy.BEST_EFFORT
+    depth, reliability = {"sensor": (1, rel), "command": (1000, be), "best-effort": (1, be),
+                          "reliable": (100, rel)}[kind]
+    return QoSProfile(history=QoSHistoryPolicy.KEEP_LAST, depth=depth, reliability=reliability)
+
+
+def offsets(blob: bytes, *markers: bytes) -> list[int]:
+    """Offsets of each (unique) marker in a serialized message."""
+    out = []
+    for m in markers:
+        at = blob.find(m)
+        if at < 0 or blob.find(m, at + 1) >= 0:
+            raise RuntimeError(f"marker {m.hex()} not found once in the serialized template")
+        out.append(at)
+    return out
+
+
+def sensor_template():
+    """A serialized JointState and (byte order, stamp offset, positions offset) to patch it in place."""
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import JointState
+
+    msg = JointState(name=JOINTS)
+    msg.header.stamp.sec, msg.header.stamp.nanosec = 0x1A2B3C4D, 0x2C3D4E5F
+    msg.position = [1.25e-123, 2.5e-123, 3.75e-123]
+    msg.velocity = [float("nan"), float("nan"), 1000.0]
+    blob = serialize_message(msg)
+    end = "<" if blob[1] & 1 else ">"      # CDR encapsulation: 0x0001 little endian, 0x0000 big
+    at_stamp, at_pos, at_y, at_th = offsets(blob, struct.pack(end + "iI", 0x1A2B3C4D, 0x2C3D4E5F),
+                                            *(struct.pack(end + "d", v) for v in msg.position))
+    if (at_y, at_th) != (at_pos + 8, at_pos + 16):
+        raise RuntimeError("JointState positions are not contiguous in the serialized template")
+    return bytearray(blob), end, at_stamp, at_pos
+
+
+def loop_stats(start: np.ndarray, held: np.ndarray, t0: float, t_end: float, answering: bool) -> dict:
+    """Summary of a bare loop run, in the project summary's keys: start[k] = start time of tick k
+    (perf_counter s), held[k] = stamp tick of the command held at tick k (-1 = none yet)."""
+    n = len(start)
+    late = start - (t0 + np.arange(n) * PERIOD_S)
+    out = {"ticks_per_s": n / (t_end - t0), "lateness_p50_s": float(np.percentile(late, 50)),
+           "lateness_p99_s": float(np.percentile(late, 99)), "lateness_max_s": float(late.max()),
+           "late_share": float(np.mean(late > PERIOD_S)), "answered_share": None,
+           "command_age_p50_ticks": None, "command_age_p99_ticks": None}
+    if answering:
+        have = held >= 0
+        out["answered_share"] = len(np.unique(held[have])) / n
+        if have.any():
+            age = (np.arange(n) - held)[have]
+            out["command_age_p50_ticks"] = float(np.percentile(age, 50))
+            out["command_age_p99_ticks"] = float(np.percentile(age, 99))
+    return out
+
+
+def bare_loop(seconds: float, controller: str | None = None) -> dict:
+    """Run the bare loop for ``seconds`` (with the bare controller process on QoS ``controller``)."""
+    import rclpy
+    from geometry_msgs.msg import Vector3Stamped
+    from sensor_msgs.msg import JointState
+
+    proc = None
+    if controller:
+        proc = subprocess.Popen([sys.executable, __file__, "--bare-controller", controller], env=os.environ)
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    try:
+        node = rclpy.create_node("bench_bare_loop", context=ctx)
+        pub = node.create_publisher(JointState, SENSOR_TOPIC, qos("sensor"))
+        sub = node.create_subscription(Vector3Stamped, COMMAND_TOPIC, lambda _: None, qos("command"))
+        if proc is not None:
+            deadline = time.monotonic() + MATCH_TIMEOUT_S
+            while not (pub.get_subscription_count() and sub.get_publisher_count()):
+                if proc.poll() is not None:
+                    raise RuntimeError(f"bare controller exited with code {proc.returncode} before matching")
+                if time.monotonic() > deadline:
+                    raise RuntimeError(f"bare controller not matched within {MATCH_TIMEOUT_S:.0f} s")
+                time.sleep(0.01)
+            time.sleep(0.3)            # let the far side's matching settle too
+        buf, end, at_stamp, at_pos = sensor_template()
+        stamp_fmt, pos_fmt = end + "iI", end + "3d"
+        n = max(1, round(seconds * RATE_HZ))
+        start = np.empty(n)
+        held = np.full(n, -1, dtype=np.int64)
+        # bound once, outside the loop
+        take, publish, clock, pack_into = sub.handle.take_message, pub.publish, time.perf_counter, struct.pack_into
+        step, per_s, period = STAMP_STEP_NS, 1_000_000_000, PERIOD_S
+        newest = -1
+        gc.collect()
+        gc.freeze()
+        gc.disable()
+        try:
+            t0 = clock()
+            for k in range(n):
+                due = t0 + k * period
+                now = clock()
+                while now < due:
+                    now = clock()
+                start[k] = now
+                got = take(Vector3Stamped, False)
+                while got is not None:
+                    st = got[0].header.stamp
+                    tick = (st.sec * per_s + st.nanosec + step // 2) // step
+                    if newest < tick <= k:          # newest valid: published already, newer than held
+                        newest = tick
+                    got = take(Vector3Stamped, False)
+                held[k] = newest
+                spin_until = clock() + WORK_S
+                while clock() < spin_until:
+                    pass
+                ns = k * step
+                pack_into(stamp_fmt, buf, at_stamp, ns // per_s, ns % per_s)
+                pack_into(pos_fmt, buf, at_pos, 1e-6 * (k % 100), -1e-6 * (k % 50), 0.1 * k)
+                publish(bytes(buf))
+            t_end = clock()
+        finally:
+            gc.enable()
+            gc.unfreeze()
+        return loop_stats(start, held, t0, t_end, answering=proc is not None)
+    finally:
+        ctx.try_shutdown()
+        if proc is not None:
+            stop(proc)
+
+
+def stop(proc: subprocess.Popen) -> None:
+    """SIGINT, wait, then kill: a process this bench started, by its pid."""
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
+def bare_controller(kind: str) -> None:
+    """The pair's far side: answer every sample taken with a pre-serialized Vector3Stamped of its stamp."""
+    import rclpy
+    from geometry_msgs.msg import Vector3Stamped
+    from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import JointState
+
+    stopping = []
+    signal.signal(signal.SIGINT, lambda signum, frame: stopping.append(signum))
+    signal.signal(signal.SIGTERM, lambda signum, frame: stopping.append(signum))
+    rclpy.init(signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    try:
+        node = rclpy.create_node("bench_bare_controller")
+        pub = node.create_publisher(Vector3Stamped, COMMAND_TOPIC, qos("command"))
+        sub = node.create_subscription(JointState, SENSOR_TOPIC, lambda _: None, qos(kind), raw=True)
+        answer = Vector3Stamped()
+        answer.header.stamp.sec, answer.header.stamp.nanosec = 0x1A2B3C4D, 0x2C3D4E5F
+        out = bytearray(serialize_message(answer))
+        # both messages begin with header.stamp (int32 sec, uint32 nanosec) right after the encapsulation
+        at_out, = offsets(bytes(out), struct.pack("<iI" if out[1] & 1 else ">iI", 0x1A2B3C4D, 0x2C3D4E5F))
+        wait_set = _rclpy.WaitSet(1, 0, 0, 0, 0, 0, node.context.handle)
+        handle = sub.handle
+        take, publish = handle.take_message, pub.publish
+        while not stopping:
+            wait_set.clear_entities()
+            wait_set.add_subscription(handle)
+            wait_set.wait(100_000_000)       # 0.1 s, to see a stop signal
+            got = take(JointState, True)
+            while got is not None:
+                raw = got[0]
+                if raw[1] != out[1]:
+                    raise RuntimeError("sample and answer differ in byte order")
+                out[at_out:at_out + 8] = raw[4:12]
+                publish(bytes(out))
+                got = take(JointState, True)
+    finally:
+        rclpy.try_shutdown()
+
+
+def check_summary(summary: dict) -> dict:
+    """The figures of a project summary; keys it lacks are None and named in "lacks" (printed in the row)."""
+    out = {k: summary.get(k) for k in KEYS}
+    missing = [k for k in KEYS if k not in summary]
+    if missing:
+        out["lacks"] = missing
+    return out
+
+
+def plant_alone(seconds: float) -> dict:
+    """The project's plant node alone in realtime mode; its JSON summary."""
+    with tempfile.TemporaryDirectory() as tmp:
+        path, err = Path(tmp) / "summary.json", Path(tmp) / "stderr.txt"
+        cmd = [sys.executable, "-m", "amb_plant.nodes.plant_node", "--ros-args", "-p", "mode:=realtime",
+               "-p", "wait_for_controller:=false", "-p", "exit_at_end:=true", "-p", f"summary_path:={path}",
+               "-p", f"sim.duration:={seconds}"]
+        with open(err, "w") as stderr:
+            proc = subprocess.Popen(cmd, env=os.environ, stdout=subprocess.DEVNULL, stderr=stderr)
+            try:
+                proc.wait(60 + 5 * seconds)
+            except subprocess.TimeoutExpired:
+                raise RuntimeError(f"plant node still running {60 + 5 * seconds:.0f} s after start") from None
+            finally:
+                stop(proc)
+        if proc.returncode != 0 or not path.is_file():
+            lines = [ln for ln in err.read_text().splitlines() if ln.strip()]
+            why = lines[-1].strip() if lines else "no message"
+            raise RuntimeError(f"plant node exit code {proc.returncode}: {why}"
+                               + ("" if path.is_file() else " (no summary)"))
+        return check_summary(json.loads(path.read_text()))
+
+
+def experiment(seconds: float) -> dict:
+    from amb_plant import Config
+    from amb_plant.nodes.experiment import run_experiment
+
+    cfg = Config.load(None, [f"sim.duration={seconds}", f"sim.window={min(0.1, seconds)}"])
+    return check_summary(run_experiment(cfg, "realtime"))
+
+
+def fmt(value, scale: float = 1.0, digits: int = 0) -> str:
+    return "-" if value is None else f"{value * scale:.{digits}f}"
+
+
+def row(label: str, r: dict | str) -> str:
+    if isinstance(r, str):
+        return f"{label:<31} failed: {r}"
+    return (f"{label:<31} {fmt(r['ticks_per_s']):>8} {fmt(r['lateness_p50_s'], 1e6, 1):>9}"
+            f" {fmt(r['lateness_p99_s'], 1e6, 1):>9} {fmt(r['lateness_max_s'], 1e6, 0):>10}"
+            f" {fmt(r['late_share'], 100, 2):>7} {fmt(r['answered_share'], 100, 1):>9}"
+            f" {fmt(r['command_age_p50_ticks'], 1, 1):>8} {fmt(r['command_age_p99_ticks'], 1, 1):>8}"
+            + (f"  (summary lacks {', '.join(r['lacks'])})" if r.get("lacks") else ""))
+
+
+def targets(results: dict, seconds: float) -> list[str]:
+    lines = ["targets (figures from this run):"]
+    plant = results.get("plant")
+    if isinstance(plant, dict):
+        over = "" if seconds >= 10 else f" (this run {seconds:g} s: the target is over 10 s)"
+        lines.append(f"  plant alone: {fmt(plant['ticks_per_s'])} ticks/s (target >= 9900){over}; "
+                     f"lateness p99 {fmt(plant['lateness_p99_s'], 1e6, 1)} us (target < 100); "
+                     f"late {fmt(plant['late_share'], 100, 3)} % (target < 0.1)")
+    else:
+        lines.append("  plant alone: n/a (case " + ("failed" if plant else "not run") + ")")
+    exp, pair = results.get("experiment"), results.get("pair")
+    if isinstance(exp, dict) and isinstance(pair, dict):
+        def ratio(key):
+            a, b = exp[key], pair[key]
+            return "n/a" if a is None or not b else f"{a / b:.2f}"
+        lines.append(f"  plant/bare answered {ratio('answered_share')} (target >= 0.8); "
+                     f"plant/bare command age p50 {ratio('command_age_p50_ticks')} (target <= 1.25)"
+                     f"  [bare = '{LABELS['pair']}']")
+    else:
+        missing = [LABELS[c] for c, r in (("experiment", exp), ("pair", pair)) if not isinstance(r, dict)]
+        lines.append(f"  plant + controller against the bare pair: n/a (no figures for {', '.join(missing)})")
+    return lines
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seconds", type=float, default=10.0, help="wall seconds (= logical seconds) per case")
+    ap.add_argument("--cases", default=",".join(CASES), help=f"comma-separated subset of {','.join(CASES)}")
+    ap.add_argument("--bare-controller", choices=("best-effort", "reliable"), help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    os.environ.setdefault("ROS_DOMAIN_ID", str(random.randint(101, 200)))
+    if args.bare_controller:
+        bare_controller(args.bare_controller)
+        return
+    cases = [c.strip() for c in args.cases.split(",") if c.strip()]
+    unknown = sorted(set(cases) - set(CASES))
+    if unknown:
+        ap.error(f"--cases: unknown {', '.join(unknown)}; allowed {', '.join(CASES)}")
+    if args.seconds <= 0:
+        ap.error("--seconds: allowed > 0")
+    run = {"bare": lambda s: bare_loop(s), "pair": lambda s: bare_loop(s, "best-effort"),
+           "pair-reliable": lambda s: bare_loop(s, "reliable"), "plant": plant_alone, "experiment": experiment}
+    load = " ".join(f"{x:.2f}" for x in os.getloadavg())
+    print(f"realtime bench at {RATE_HZ / 1000:g} kHz, {args.seconds:g} s per case; cpu_count {os.cpu_count()}, "
+          f"load average {load}; ROS_DOMAIN_ID {os.environ['ROS_DOMAIN_ID']}, "
+          f"RMW {os.environ.get('RMW_IMPLEMENTATION') or 'default'}", flush=True)
+    print(f"{'case':<31} {'ticks/s':>8} {'late p50':>9} {'p99 [us]':>9} {'max [us]':>10} {'late %':>7}"
+          f" {'answered':>9} {'age p50':>8} {'p99 [tk]':>8}", flush=True)
+    results = {}
+    for case in CASES:              # in the documented order, whatever the order given
+        if case not in cases:
+            continue
+        try:
+            results[case] = run[case](args.seconds)
+        except Exception as exc:    # report and go on: a benchmark, not a test
+            results[case] = " ".join(f"{type(exc).__name__}: {exc}".split())
+        print(row(LABELS[case], results[case]), flush=True)
+    print("\n".join(targets(results, args.seconds)))
+
+
+if __name__ == "__main__":
+    main()
