@@ -16,7 +16,6 @@
 from __future__ import annotations
 
 import json
-import math
 import os
 import time
 from contextlib import suppress
@@ -30,6 +29,8 @@ from rosbags.typesys import Stores, get_typestore
 
 from . import interface as I
 from . import kernel as K
+from . import messages as M
+from .cdr import JointStateEncoder, Vector3StampedEncoder
 
 if TYPE_CHECKING:
     from .results import SimResult
@@ -282,10 +283,10 @@ def write_result_bag(result: "SimResult", path: str | Path, storage: str = "mcap
     """Write a headless run as the plant node publishes it; returns the bag path.
 
     Topics are recorded under absolute names ("/amb/state", ...), as ``ros2 bag record`` names them.
-    Per tick k (log time and header stamp ``interface.stamp_ns(k, rate)``): amb/sensor (x_r, y_r, spin
-    angle Omega t_k wrapped to [0, 2 pi); velocity nan, nan, Omega), amb/command, amb/state (every
-    ``state_decimation``-th tick; vx_b, vy_b from the record, nan if it has no such columns) and
-    amb/contact (f_c, f_peak, contact share of row k). amb/config once, at stamp 0, before everything.
+    Per tick k (log time and header stamp ``interface.stamp_ns(k, rate)``), with the node's fields
+    (``messages``) encoded by ``cdr``: amb/sensor (x_r, y_r, messages.spin_angle; velocity nan, nan,
+    Omega), amb/command, amb/state (every ``state_decimation``-th tick) and amb/contact (f_c, f_peak,
+    contact share of row k). amb/config once, at stamp 0, before everything.
 
     amb/command stamped k is the command answering sample k, which the plant applies during tick
     k + controller.delay_samples: the record's held voltages v_cx, v_cy of row k + delay. The last
@@ -297,36 +298,23 @@ def write_result_bag(result: "SimResult", path: str | Path, storage: str = "mcap
     cfg = result.cfg
     rate, omega = cfg["sim.rate_hz"], cfg["Omega"]
     delay = cfg["controller.delay_samples"]
-    rec = result.rec
-    col = {n: K.REC_COLUMNS.index(n) for n in K.REC_COLUMNS}
-    n = len(rec)
-    ivxb, ivyb = col.get("vx_b"), col.get("vy_b")  # records without bearing velocity: nan in the bag
-    ser = TYPESTORE.serialize_cdr
-    js_t, v3_t = JointState.__msgtype__, Vector3Stamped.__msgtype__
-    nan = math.nan
+    rows = result.rec.tolist()  # Python floats: the fields of a list row come 3x faster than of a numpy row
+    n = len(rows)
+    sensor, state = JointStateEncoder(I.SENSOR_JOINTS, I.FRAME_ID), JointStateEncoder(I.STATE_JOINTS, I.FRAME_ID)
+    vector = Vector3StampedEncoder(I.FRAME_ID)
     CONFIG, SENSOR, COMMAND, STATE, CONTACT = map(bag_topic, (I.CONFIG, I.SENSOR, I.COMMAND, I.STATE, I.CONTACT))
     with BagWriter(path, storage=storage, force=force) as bag:
         for name in (CONFIG, SENSOR, COMMAND, STATE, CONTACT):
             bag.topic(name)
         bag.write_msg(CONFIG, 0, config_message(cfg))
-        for k in range(n):
-            row = rec[k]
+        for k, row in enumerate(rows):
             ns = I.stamp_ns(k, rate)
-            t = k / rate
-            spin = math.fmod(omega * t, 2 * math.pi) % (2 * math.pi)
-            bag.write(SENSOR, ns, ser(joint_state(ns, I.SENSOR_JOINTS, (row[col["x_r"]], row[col["y_r"]], spin),
-                                                    (nan, nan, omega)), js_t))
+            bag.write(SENSOR, ns, sensor.encode(ns, *M.sensor_fields(k, rate, omega, row[K.R_XR], row[K.R_YR])))
             if k + delay < n:
-                applied = rec[k + delay]
-                bag.write(COMMAND, ns, ser(vector3_stamped(ns, applied[col["v_cx"]], applied[col["v_cy"]], 0.0),
-                                             v3_t))
+                bag.write(COMMAND, ns, vector.encode(ns, *M.command_fields(rows[k + delay])))
             if k % state_decimation == 0:
-                pos = (row[col["x_r"]], row[col["y_r"]], row[col["x_b"]], row[col["y_b"]])
-                vel = (row[col["vx_r"]], row[col["vy_r"]], row[ivxb] if ivxb is not None else nan,
-                       row[ivyb] if ivyb is not None else nan)
-                bag.write(STATE, ns, ser(joint_state(ns, I.STATE_JOINTS, pos, vel), js_t))
-            bag.write(CONTACT, ns, ser(vector3_stamped(ns, row[col["f_c"]], row[col["f_peak"]], row[col["contact"]]),
-                                         v3_t))
+                bag.write(STATE, ns, state.encode(ns, *M.state_fields(row)))
+            bag.write(CONTACT, ns, vector.encode(ns, *M.contact_fields(row)))
     return Path(path)
 
 

@@ -13,6 +13,7 @@ from typing import NamedTuple
 import numpy as np
 
 from . import kernel as K
+from . import messages as M
 from .contact import hertz_of
 from .magnetic import linearise
 from .params import Config
@@ -103,12 +104,9 @@ class Plant:
 
     def sample(self) -> Sample:
         """The sensor reading at the current tick (true displacement; noise is the node's business)."""
+        omega = float(self.p[K.OMEGA])
         return Sample(self.tick, self.t, float(self.state[K.XR]), float(self.state[K.YR]),
-                      self.spin_angle(self.t), float(self.p[K.OMEGA]))
-
-    def spin_angle(self, t: float) -> float:
-        """Rotor angle [rad, in [0, 2 pi)] at time t [s] (constant speed, zero at t = 0)."""
-        return (self.p[K.OMEGA] * t) % (2 * math.pi)
+                      M.spin_angle(self.tick, self.cfg["sim.rate_hz"], omega), omega)
 
     def record(self, row: np.ndarray) -> None:
         """Write the current tick's record row (kernel.REC_COLUMNS sampled now: time, state, force)."""

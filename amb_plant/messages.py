@@ -1,0 +1,50 @@
+"""Tick -> message fields: the one place that says what the plant's per-tick messages hold (no ROS import).
+
+The plant node and ``bag.write_result_bag`` both publish through these, so a live run and a headless
+one write the same numbers (layouts in ``interface``; the header stamp is ``interface.stamp_ns``).
+Rows are record rows, columns ``kernel.REC_COLUMNS``; every field is a Python float in SI units.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Sequence
+
+from . import kernel as K
+
+TWO_PI = 2.0 * math.pi
+
+Fields3 = tuple[float, float, float]
+Fields4 = tuple[float, float, float, float]
+
+
+def spin_angle(k: int, rate_hz: float, omega: float) -> float:
+    """Rotor angle [rad, in [0, 2 pi)] at sample k, t_k = k / rate_hz [s], spinning at ``omega`` [rad/s] from
+    angle 0 at t = 0. A tiny negative angle, which ``%`` rounds up to 2 pi, is 0."""
+    a = (omega * (k / rate_hz)) % TWO_PI
+    return a if a < TWO_PI else 0.0
+
+
+def sensor_fields(k: int, rate_hz: float, omega: float, x: float, y: float) -> tuple[Fields3, Fields3]:
+    """amb/sensor (interface.SENSOR_JOINTS) at sample k: position (x [m], y [m], spin angle [rad]) and
+    velocity (nan, nan, omega [rad/s]); x, y are what the sensor reports (the node adds offset and noise)."""
+    return (float(x), float(y), spin_angle(k, rate_hz, omega)), (math.nan, math.nan, float(omega))
+
+
+def state_fields(row: Sequence[float]) -> tuple[Fields4, Fields4]:
+    """amb/state (interface.STATE_JOINTS) of a record row: position (x_r, y_r, x_b, y_b) [m] and velocity
+    (vx_r, vy_r, vx_b, vy_b) [m/s], the true state at the tick's start."""
+    return ((float(row[K.R_XR]), float(row[K.R_YR]), float(row[K.R_XB]), float(row[K.R_YB])),
+            (float(row[K.R_VXR]), float(row[K.R_VYR]), float(row[K.R_VXB]), float(row[K.R_VYB])))
+
+
+def contact_fields(row: Sequence[float]) -> Fields3:
+    """amb/contact vector of a record row: (f_c [N] at the tick's start, peak f_c over the tick [N], share of
+    the tick in contact)."""
+    return float(row[K.R_FC]), float(row[K.R_FPEAK]), float(row[K.R_CONTACT])
+
+
+def command_fields(applied_row: Sequence[float]) -> Fields3:
+    """amb/command vector answering a sample, from the record row of the tick that applied it (controller
+    delay later): (v_cx [V], v_cy [V], 0)."""
+    return float(applied_row[K.R_VCX]), float(applied_row[K.R_VCY]), 0.0
