@@ -20,6 +20,8 @@ restarted controller regains lockstep. Realtime: ``newest()`` is the newest vali
 hold); the controller is lost once no valid command came for ``timeout`` s of wall time.
 
 Each loss is kept as (first tick, tick it ended or None, ticks without an answer): ``losses``.
+``answered``: samples whose answer was applied (lockstep: taken; realtime: held at some tick), so
+``answered_share`` in the report is answered / samples published.
 """
 
 from __future__ import annotations
@@ -64,6 +66,9 @@ class CommandProtocol:
     latest: tuple | None = None              # realtime: (tick, v_cx, v_cy) of the newest valid command
     losses: list = field(default_factory=list)
     resync: bool = False
+    answered: int = 0
+    valid: int = 0                           # commands accepted or clamped
+    _applied: int = -1                       # realtime: the sample whose answer was last applied
 
     def __post_init__(self) -> None:
         if self.policy not in POLICIES:
@@ -112,6 +117,7 @@ class CommandProtocol:
             self.latest = (k, vx, vy)
         self._remember(k)
         self.last_valid = (vx, vy)
+        self.valid += 1
         return verdict
 
     def _remember(self, k: int) -> None:
@@ -125,6 +131,7 @@ class CommandProtocol:
         answer = self._answers.pop(k, None)
         if answer is not None:
             self._consume(k)
+            self.answered += 1
             if self.lost:
                 self.losses[-1].end = k
                 self.resync = False
@@ -165,6 +172,9 @@ class CommandProtocol:
             self.losses[-1].end = k
         if self.latest is None:
             return 0.0, 0.0
+        if self.latest[0] != self._applied:
+            self._applied = self.latest[0]
+            self.answered += 1
         return self.latest[1], self.latest[2]
 
     def age(self, k: int) -> int | None:
@@ -173,7 +183,10 @@ class CommandProtocol:
 
     def report(self, rate_hz: float) -> dict:
         """Counts and controller losses for the summary: ``controller_lost`` (any loss in the run),
-        ``controller_lost_ticks`` and ``controller_losses`` (start_s, end_s or None, ticks)."""
-        return {**self.counts, "controller_lost": bool(self.losses),
+        ``controller_lost_ticks`` and ``controller_losses`` (start_s, end_s or None, ticks), and
+        ``answered_share`` (None before the first sample)."""
+        published = self.newest_published + 1
+        return {**self.counts, "answered_share": self.answered / published if published else None,
+                "controller_lost": bool(self.losses),
                 "controller_lost_ticks": sum(loss.ticks for loss in self.losses),
                 "controller_losses": [loss.as_dict(rate_hz) for loss in self.losses]}

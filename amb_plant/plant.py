@@ -97,6 +97,14 @@ class Plant:
         self.last_contact_share = 0.0
         self.applied = (0.0, 0.0)
 
+    def warm_up(self) -> None:
+        """Load (or compile) the kernel's per-tick functions now, on copies: the first tick of a real-time
+        run must not pay 0.2 s for it."""
+        row = np.empty(len(K.REC_COLUMNS))
+        K.record_sample(row, self.t, self.state.copy(), self.p)
+        K.advance(self.t, self.state.copy(), 0.0, 0.0, self.p.copy(), self.monitor.copy(), self.episodes[:1].copy())
+        K.state_force(self.state, self.p)
+
     @property
     def t(self) -> float:
         """Logical time of the current tick [s]."""

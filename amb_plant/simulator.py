@@ -80,12 +80,7 @@ def simulate(cfg: Config, controller: Controller | None = None, *, progress: boo
     n = ticks_of(cfg)
     kick_tick, kick = schedule_shock(cfg, plant)
     label = "external" if controller is not None else controller_label(cfg)
-    if controller is None and not laws.compiled(cfg):
-        controller = laws.build(cfg)
-    if controller is None:
-        loop: _Compiled | _Interpreted = _Compiled(plant, kick_tick, kick)
-    else:
-        loop = _Interpreted(plant, controller, SensorModel.from_config(cfg), kick_tick, kick)
+    loop = law_loop(plant, kick_tick, kick, controller)
     d = decimation(cfg)
     keep = _Full(n) if d == 1 else _Decimated(cfg, n, d)
     bar = tqdm(total=n, unit="tick", disable=not progress, desc="sim", leave=False)
@@ -112,8 +107,22 @@ def simulate(cfg: Config, controller: Controller | None = None, *, progress: boo
                      running=keep.running)
 
 
-class _Compiled:
-    """The amb_controller PID inside the kernel's loop (kernel.run_pid)."""
+def law_loop(plant: Plant, kick_tick: int, kick: tuple[float, float],
+             controller: Controller | None = None) -> "CompiledLoop | InterpretedLoop":
+    """The closed loop of ``simulate`` (and of the plant node's internal mode): the compiled PID when
+    ``controller`` is None and laws.compiled(cfg), else ``controller`` (default the configured law) on
+    the sensor model's reading. ``run(k0, rows)`` advances len(rows) ticks (fewer if it diverged)."""
+    cfg = plant.cfg
+    if controller is None and not laws.compiled(cfg):
+        controller = laws.build(cfg)
+    if controller is None:
+        return CompiledLoop(plant, kick_tick, kick)
+    return InterpretedLoop(plant, controller, SensorModel.from_config(cfg), kick_tick, kick)
+
+
+class CompiledLoop:
+    """The amb_controller PID inside the kernel's loop (kernel.run_pid); ``gains`` may be changed between
+    calls (the PID state is kept)."""
 
     def __init__(self, plant: Plant, kick_tick: int, kick: tuple[float, float]):
         cfg = plant.cfg
@@ -132,13 +141,15 @@ class _Compiled:
         p.tick = self.done = k0 + got
 
 
-class _Interpreted:
-    """A Python controller called once per tick on the plant's sample as ``sensor`` reads it."""
+class InterpretedLoop:
+    """A Python controller called once per tick on the plant's sample as ``sensor`` reads it; ``seen``
+    holds what the sensor read for the rows of the last call (x, y [m]; None with an ideal sensor)."""
 
     def __init__(self, plant: Plant, controller: Controller, sensor: SensorModel, kick_tick: int,
                  kick: tuple[float, float]):
         self.plant, self.controller, self.kick_tick, self.kick = plant, controller, kick_tick, kick
         self.sensor = None if sensor.ideal else sensor   # an ideal one reads the true state: 0.5 us a tick saved
+        self.seen = None if sensor.ideal else np.full((CHUNK, 2), np.nan)
         self.delay = plant.cfg["controller.delay_samples"]
         self.pending = (0.0, 0.0)
         self.done = 0
@@ -149,8 +160,9 @@ class _Interpreted:
             if k0 + j == self.kick_tick:
                 p.add_velocity(*self.kick)
             sample = p.sample()
-            if self.sensor is not None:
+            if self.sensor is not None and self.seen is not None:
                 x, y = self.sensor.read(sample.x, sample.y)
+                self.seen[j] = x, y
                 sample = sample._replace(x=x, y=y)
             command = self.controller(sample)
             if self.delay:

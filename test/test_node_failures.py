@@ -140,7 +140,7 @@ def test_parameter_errors_at_start_and_at_run_time(procs, client):
     assert wait_exit(bad, 30.0) == BAD_INPUT
     log = log_of(bad)
     assert "rotor.mass" in log and "out of range" in log and "Traceback" not in log
-    for name, params, words in (("quantum", {"sensor_quantum": 1e-320}, "sensor_quantum"),
+    for name, params, words in (("quantum", {"sensor.quantum": 1e-320}, "sensor.quantum"),
                                 ("path", {"summary_path": 42}, "summary_path")):
         bad = procs.node("plant", params, name=name)
         assert wait_exit(bad, 30.0) == BAD_INPUT and words in log_of(bad), log_of(bad)

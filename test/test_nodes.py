@@ -164,12 +164,13 @@ def test_realtime_mode_reports_lateness_and_command_age(procs, tmp_path):
     summary = tmp_path / "summary.json"
     plant = procs.node("plant", {**QUIET, "mode": "realtime", "sim.duration": 0.2, "sim.window": 0.1,
                                  "exit_at_end": True, "summary_path": str(summary)})
-    procs.node("controller", QUIET)
+    procs.node("controller", {**QUIET, "mode": "realtime"})
     assert wait_exit(plant, 60.0) == 0
     s = read_json(summary)
     assert s["mode"] == "realtime" and s["ticks"] == 2000 and s["commands"] > 0
-    assert 0.0 <= s["lateness_p50_s"] <= s["lateness_p99_s"] and 0.0 <= s["late_share"] <= 1.0
-    assert s["command_age_p50_s"] >= 0.0
+    assert 0.0 <= s["lateness_p50_s"] <= s["lateness_p99_s"] <= s["lateness_max_s"] and 0.0 <= s["late_share"] <= 1.0
+    # an answer to sample k can be applied at tick k + 1 at the earliest
+    assert 1.0 <= s["command_age_p50_ticks"] <= s["command_age_p99_ticks"] and 0.0 < s["answered_share"] <= 1.0
 
 
 def test_sensor_noise_and_quantisation(procs, client):
@@ -180,8 +181,8 @@ def test_sensor_noise_and_quantisation(procs, client):
     from amb_plant.nodes.runtime import RELIABLE
 
     sigma, q = 2e-6, 1e-7
-    procs.node("plant", {**QUIET, "mode": "internal", "sim.duration": 1000.0, "sensor_noise": sigma,
-                         "sensor_quantum": q, "sensor_offset_x": 5e-6})
+    procs.node("plant", {**QUIET, "mode": "internal", "sim.duration": 1000.0, "sensor.noise": sigma,
+                         "sensor.quantum": q, "sensor.offset_x": 5e-6})
     xs, truth = [], []
     client.node.create_subscription(JointState, "amb/sensor", lambda m: xs.append(m.position[0]), RELIABLE)
     client.node.create_subscription(JointState, "amb/state", lambda m: truth.append(m.position[0]), RELIABLE)

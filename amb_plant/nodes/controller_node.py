@@ -1,7 +1,11 @@
 """The controller node: the law named by ``controller.law`` (amb_controller.laws; default the PID with
 optional synchronous-harmonic compensation) over ROS 2.
 
-Answers every amb/sensor message at once with an amb/command carrying that message's stamp. A sample
+Answers every amb/sensor message it takes at once with an amb/command carrying that message's stamp,
+pre-serialized (amb_plant.cdr). ``mode`` sets the QoS (runtime.SENSOR_IN / COMMAND_OUT): lockstep
+reads every sample from a reliable deep queue, realtime keeps only the newest (best effort, keep last
+1), so the controller answers fresh samples and skips those it had no time for. No executor: the loop
+blocks on a wait set (poller.Poller) and takes the sample raw. A sample
 with the stamp of the previous one is answered again with the same command (the law is not stepped
 twice); a stamp earlier than the previous one means the plant was reset, and the law is reset too.
 Parameters set at run time apply at the next sample: gains and harmonic settings retune the law with
@@ -12,10 +16,10 @@ from __future__ import annotations
 
 import math
 import sys
+import time
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Vector3Stamped
-from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
@@ -24,13 +28,18 @@ from std_srvs.srv import SetBool
 from amb_controller import laws
 
 from .. import interface as I
+from ..cdr import CdrError, Vector3StampedEncoder, decode_joint_state
 from ..frames import phase_lag_deg
 from .parameters import NodeParam, NodeParameters
-from .runtime import RELIABLE, run_node, running
+from .poller import Poller
+from .runtime import COMMAND_OUT, SENSOR_IN, Diagnostics, run_node, running
 
 OWN = (
+    NodeParam("mode", "lockstep", "", "the plant's sync mode: sets the QoS of amb/sensor and amb/command",
+              choices=("lockstep", "realtime"), read_only=True),
     NodeParam("diagnostics_period", 1.0, "s", "wall time between /diagnostics messages", lo=0.01, hi=3600.0),
 )
+WAIT = 0.1  # s: longest blocking wait, so that a stop request is seen promptly
 
 
 class ControllerNode(Node):
@@ -41,19 +50,19 @@ class ControllerNode(Node):
         self.params = NodeParameters(self, OWN)
         self.params.listeners.append(self._on_parameters)
         self.law = laws.build(self.params.config)
-        self.executor_ = EventsExecutor(context=self.context)
-        self.executor_.add_node(self)
-        self.pub_command = self.create_publisher(Vector3Stamped, I.COMMAND, RELIABLE)
+        mode = self.params.values["mode"]
+        self.pub_command = self.create_publisher(Vector3Stamped, I.COMMAND, COMMAND_OUT[mode])
         self.pub_sync = self.create_publisher(Vector3Stamped, I.SYNCHRONOUS, 10)
         self.pub_harmonic = self.create_publisher(Vector3Stamped, I.HARMONIC, 10)
-        self.pub_diag = self.create_publisher(DiagnosticArray, I.DIAGNOSTICS, 10)
-        self.create_subscription(JointState, I.SENSOR, self._on_sample, RELIABLE)
+        self.sub_sensor = self.create_subscription(JointState, I.SENSOR, self._on_sample, SENSOR_IN[mode], raw=True)
         self.create_service(SetBool, "~/" + I.ENABLE_HARMONIC, self._srv_enable)
-        self.command = Vector3Stamped()
+        self.poller = Poller(self)
+        self.diagnostics = Diagnostics(self, f"{self.get_fully_qualified_name()}: controller")
+        self.encoder = Vector3StampedEncoder("")
+        self.command = b""
         self.last_ns = -1
         self.updates_seen = 0
         self.counts = {"samples": 0, "rejected_samples": 0, "resets": 0, "repeats": 0, "retunes": 0}
-        self.create_timer(self.params.values["diagnostics_period"], self.publish_diagnostics)
 
     def _on_parameters(self, names: set) -> None:
         cfg = self.params.config
@@ -68,24 +77,37 @@ class ControllerNode(Node):
         self.get_logger().info(f"retuned at the next sample: {what}")
 
     def run(self) -> None:
+        take = self.sub_sensor.handle.take_message
+        next_diag = time.perf_counter()
         while running():
-            self.executor_.spin_once(timeout_sec=0.1)
+            taken = take(JointState, True)
+            if taken is not None:        # a sample waiting: answer it without a wait (the common case)
+                self._on_sample(taken[0])
+            else:
+                self.poller.wait(WAIT)
+            now = time.perf_counter()
+            if now >= next_diag:
+                self.publish_diagnostics()
+                next_diag = now + self.params.values["diagnostics_period"]
 
     def finish(self, reason: str) -> None:
         self.get_logger().info(f"controller {reason}: " + ", ".join(f"{k} {v}" for k, v in self.counts.items()))
 
-    def _on_sample(self, msg: JointState) -> None:
-        ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+    def _on_sample(self, data: bytes) -> None:
+        """A raw amb/sensor message: decoded, validated, answered."""
+        names: tuple = ()
+        position: tuple = ()
         try:
-            pos = {n: msg.position[i] for i, n in enumerate(msg.name)}
+            ns, names, position, _ = decode_joint_state(data)
+            pos = dict(zip(names, position))
             x, y, angle = (float(pos[n]) for n in I.SENSOR_JOINTS)
-        except (KeyError, IndexError, ValueError, TypeError):
-            x = math.nan
+        except (CdrError, KeyError):
+            x = y = angle = math.nan
         if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(angle)):
             self.counts["rejected_samples"] += 1
             if self.counts["rejected_samples"] in (1, 10, 100, 1000):
-                self.get_logger().warning(f"rejected sensor message (names {list(msg.name)}, values "
-                                          f"{list(msg.position)}): need finite {', '.join(I.SENSOR_JOINTS)}")
+                self.get_logger().warning(f"rejected sensor message (names {list(names)}, values "
+                                          f"{list(position)}): need finite {', '.join(I.SENSOR_JOINTS)}")
             return
         if ns == self.last_ns:
             self.counts["repeats"] += 1
@@ -95,15 +117,16 @@ class ControllerNode(Node):
                 self.law.reset()
             self.last_ns = ns
             self.counts["samples"] += 1
-            self.command.vector.x, self.command.vector.y = self.law.step(x, y, angle)
-        self.command.header.stamp = msg.header.stamp
+            vx, vy = self.law.step(x, y, angle)
+            self.command = self.encoder.encode(ns, vx, vy, 0.0)
         self.pub_command.publish(self.command)
         h = getattr(self.law, "harmonic", None)
         if h is not None and h.updates != self.updates_seen:
             self.updates_seen = h.updates
-            self._publish_harmonic(msg.header.stamp)
+            self._publish_harmonic(ns)
 
-    def _publish_harmonic(self, stamp) -> None:
+    def _publish_harmonic(self, ns: int) -> None:
+        stamp = Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
         h, cfg = self.law.harmonic, self.params.config
         c = h.estimate
         sync = Vector3Stamped()
@@ -137,13 +160,7 @@ class ControllerNode(Node):
         values = {**self.counts, "law": law}
         if h is not None:
             values.update({"harmonic": h.enabled, "harmonic_u_V": abs(h.u), "synchronous_amplitude_m": abs(h.estimate)})
-        status = DiagnosticStatus(level=DiagnosticStatus.OK, name=f"{self.get_fully_qualified_name()}: controller",
-                                  message=law + (" + harmonic" if h is not None and h.enabled else ""),
-                                  hardware_id="amb_plant",
-                                  values=[KeyValue(key=k, value=str(v)) for k, v in values.items()])
-        msg = DiagnosticArray(status=[status])
-        msg.header.stamp = self.get_clock().now().to_msg()
-        self.pub_diag.publish(msg)
+        self.diagnostics.publish("OK", law + (" + harmonic" if h is not None and h.enabled else ""), values)
 
 
 def main(args: list[str] | None = None) -> int:

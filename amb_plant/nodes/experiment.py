@@ -30,7 +30,7 @@ from ..bag import STORAGES, BagError
 from ..exitcodes import CONTROLLER_LOST, FAILED
 from ..params import Config, ParameterError
 from ..simulator import controller_label
-from .plant_node import MODES
+from ..runners import MODES
 
 STOP_WAIT = 10.0  # s to wait for a process to end after SIGINT before SIGKILL
 POLL = 0.2        # s between looks at the processes
@@ -45,10 +45,13 @@ class ExperimentError(RuntimeError):
         self.code = code
 
 
-def params_file(cfg: Config, plant: dict, path: Path) -> Path:
-    """A ROS 2 params file: the Config for every node (/**), then the plant's own settings (any namespace)."""
-    path.write_text(yaml.safe_dump({"/**": {"ros__parameters": dict(cfg.items())},
-                                    "/**/plant": {"ros__parameters": plant}}, sort_keys=False))
+def params_file(cfg: Config, plant: dict, path: Path, controller: dict | None = None) -> Path:
+    """A ROS 2 params file: the Config for every node (/**), then the plant's and the controller's own
+    settings (any namespace)."""
+    nodes = {"/**": {"ros__parameters": dict(cfg.items())}, "/**/plant": {"ros__parameters": plant}}
+    if controller:
+        nodes["/**/controller"] = {"ros__parameters": controller}
+    path.write_text(yaml.safe_dump(nodes, sort_keys=False))
     return path
 
 
@@ -136,7 +139,7 @@ def run_experiment(cfg: Config, mode: str = "lockstep", plant_params: dict | Non
         summary_path = tmp / "summary.json"
         own = {"mode": mode, "exit_at_end": True, "summary_path": str(summary_path), "diagnostics_period": 0.5,
                **recording, **(plant_params or {})}
-        params = params_file(cfg, own, tmp / "params.yaml")
+        params = params_file(cfg, own, tmp / "params.yaml", {"mode": mode} if mode != "internal" else None)
         logs = {n: open(tmp / f"{n}.log", "w+") for n in ("plant", "controller")}
         procs: dict[str, subprocess.Popen] = {}
         previous = {sig: signal.signal(sig, _interrupt) for sig in (signal.SIGTERM, signal.SIGHUP)}

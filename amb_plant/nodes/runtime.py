@@ -1,4 +1,6 @@
-"""What both nodes share: QoS profiles, the stop flag set by signals, and ``run_node`` (init, run, exit code).
+"""What both nodes share: QoS profiles by sync mode, the stop flag set by signals, the diagnostics
+message, and ``run_node`` (init, run, exit code). It imports no physics, so the controller node starts
+without numba, scipy or rosbags.
 
 Exit codes (amb_plant.exitcodes): 0 the run ended (completed, or interrupted by a signal), 2 bad
 parameters at start, 3 the run failed (an exception in the run loop, a bag write failure, a diverged
@@ -12,35 +14,80 @@ import sys
 import threading
 
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.executors import ExternalShutdownException
 from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy
 
-from ..bag import BagError
 from ..exitcodes import BAD_INPUT, FAILED, OK
-from ..params import ParameterError
+from ..interface import DIAGNOSTICS
 
 RELIABLE = QoSProfile(depth=1000, reliability=QoSReliabilityPolicy.RELIABLE)
 LATCHED = QoSProfile(depth=1, reliability=QoSReliabilityPolicy.RELIABLE, durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
+NEWEST = QoSProfile(depth=1, reliability=QoSReliabilityPolicy.BEST_EFFORT)
+# amb/sensor and amb/command by sync mode (README, "QoS"). Lockstep loses nothing: reliable, deep queues.
+# Realtime keeps only what is fresh: the plant offers reliable keep-last-1 (any subscriber matches) and
+# takes commands best effort (any publisher matches); the controller reads and answers best effort,
+# keep last 1, so it always answers the newest sample instead of working through a queue of stale ones.
+SENSOR_OUT = {"lockstep": RELIABLE, "realtime": QoSProfile(depth=1, reliability=QoSReliabilityPolicy.RELIABLE),
+              "internal": RELIABLE}
+COMMAND_IN = {"lockstep": RELIABLE, "realtime": QoSProfile(depth=100, reliability=QoSReliabilityPolicy.BEST_EFFORT),
+              "internal": RELIABLE}
+SENSOR_IN = {"lockstep": RELIABLE, "realtime": NEWEST}
+COMMAND_OUT = {"lockstep": RELIABLE, "realtime": NEWEST}
+
 # Set by SIGINT / SIGTERM / SIGHUP (run_node). A KeyboardInterrupt cannot be relied on: raised inside a
-# callback that the EventsExecutor dispatches, it is swallowed there. Loops check the flag and end cleanly.
+# callback that an executor dispatches, it is swallowed there. Loops check the flag and end cleanly.
 STOP = threading.Event()
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+LEVELS = {"OK": DiagnosticStatus.OK, "WARN": DiagnosticStatus.WARN, "ERROR": DiagnosticStatus.ERROR}
 
 
 def running() -> bool:
     return rclpy.ok() and not STOP.is_set()
 
 
+class Diagnostics:
+    """/diagnostics with one status ``name`` of ``node``: ``publish(level, message, values)``, ``level``
+    one of LEVELS, ``values`` shown as key/value strings. The message and its entries are built once and
+    updated in place: the plant publishes between two real-time ticks."""
+
+    def __init__(self, node, name: str):
+        self.node = node
+        self.pub = node.create_publisher(DiagnosticArray, DIAGNOSTICS, 10)
+        self.status = DiagnosticStatus(name=name, hardware_id="amb_plant")
+        self.msg = DiagnosticArray(status=[self.status])
+        self.entries: dict[str, KeyValue] = {}
+
+    def publish(self, level: str, message: str, values: dict) -> None:
+        entries = []
+        for key, value in values.items():
+            entry = self.entries.get(key)
+            if entry is None:
+                entry = self.entries[key] = KeyValue(key=key)
+            entry.value = str(value)
+            entries.append(entry)
+        status = self.status
+        status.level, status.message, status.values = LEVELS[level], message, entries
+        self.msg.header.stamp = self.node.get_clock().now().to_msg()
+        self.pub.publish(self.msg)
+
+
+def ours(exc: BaseException) -> bool:
+    """An error of this project (ParameterError, BagError, ...): its message is the whole story."""
+    return type(exc).__module__.startswith(("amb_plant.", "amb_controller."))
+
+
 def one_line(exc: BaseException) -> str:
     text = " ".join(str(exc).split())
-    return f"{type(exc).__name__}: {text}" if not isinstance(exc, (BagError, ParameterError)) else text
+    return text if ours(exc) else f"{type(exc).__name__}: {text}"
 
 
 def run_node(node_class, args: list[str] | None = None) -> int:
     """Init ROS, run ``node_class`` until it ends or a stop signal arrives, shut down; returns the exit code.
 
     The node's ``finish(reason)`` is called on every path (idempotent) so that its summary and bag are
-    written; ``node.failed`` (a reason string, or empty) makes the exit code FAILED.
+    written; ``node.failed`` (a reason string, or empty) makes the exit code FAILED. An error of this
+    project while the node is being built (bad parameters, a bag that exists) is BAD_INPUT.
     """
     for sig in STOP_SIGNALS:
         signal.signal(sig, lambda signum, frame: STOP.set())
@@ -52,16 +99,14 @@ def run_node(node_class, args: list[str] | None = None) -> int:
         node.run()
         if getattr(node, "failed", ""):
             code = FAILED
-    except (ParameterError, BagError) as exc:
-        if node is None:            # bad settings at start
-            print(f"amb: error: {exc}", file=sys.stderr)
-            return BAD_INPUT
-        code = _failed(node, exc)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception as exc:        # noqa: BLE001 - any crash in the run loop is reported, not swallowed
         if node is None:
-            raise
+            if not ours(exc):
+                raise
+            print(f"amb: error: {one_line(exc)}", file=sys.stderr)
+            return BAD_INPUT
         code = _failed(node, exc)
     finally:
         if node is not None:

@@ -1,0 +1,59 @@
+"""The plant's bag: every message it publishes or receives, under the interface's names (/amb/sensor,
+...) whatever the node's namespace, stamped with logical time, one bag per run.
+
+The bytes go to a writer process (amb_plant.bag_pipe), so storage never stalls the loop. When the
+writer falls behind, its backlog is buffered in the plant's memory up to ``MAX_BACKLOG`` bytes;
+beyond that, lockstep waits for the writer (it has no deadline: nothing is lost) and realtime drops
+new messages, counting them (``bag_dropped_messages`` in the summary, a WARN on /diagnostics and a
+log line): a recording with dropped messages says so.
+"""
+
+from __future__ import annotations
+
+from .. import interface as I
+from ..bag import bag_topic
+from ..bag_pipe import BagPipe
+
+RECORDED = (I.SENSOR, I.COMMAND, I.CONTACT, I.STATE, I.FLASH, I.CONFIG, I.CLOCK, I.SYNCHRONOUS, I.HARMONIC,
+            I.DIAGNOSTICS)
+MAX_BACKLOG = 256 * 2**20   # bytes buffered in the plant while the writer is behind
+
+
+class Recorder:
+    """A bag being written at ``path`` (mcap or sqlite3); ``write`` by interface key, ``flush`` in slack."""
+
+    def __init__(self, path: str, storage: str, force: bool, realtime: bool):
+        self.names = {key: bag_topic(key) for key in RECORDED}
+        self.pipe = BagPipe(path, storage, force, topics={self.names[k]: I.TYPES[k] for k in RECORDED},
+                            full="drop" if realtime else "block", max_buffer=MAX_BACKLOG)
+        self.path = path
+        self.dropped_reported = 0
+
+    def write(self, key: str, t_ns: int, data: bytes) -> None:
+        self.pipe.write(self.names[key], t_ns, data)
+
+    def write_raw(self, topic: str, t_ns: int, data: bytes) -> None:
+        """A message under its bag topic name (bag.bag_topic)."""
+        self.pipe.write(topic, t_ns, data)
+
+    def flush(self) -> None:
+        self.pipe.flush()
+
+    def stats(self) -> dict:
+        """bag_messages, bag_dropped_messages, bag_backlog_bytes, bag_max_backlog_bytes."""
+        s = self.pipe.stats()
+        return {"bag_messages": s["messages"], "bag_dropped_messages": s["dropped_messages"],
+                "bag_backlog_bytes": s["backlog_bytes"], "bag_max_backlog_bytes": s["max_backlog_bytes"]}
+
+    def newly_dropped(self) -> int:
+        """Messages dropped since the last call (0 if none)."""
+        dropped = self.pipe.stats()["dropped_messages"]
+        new, self.dropped_reported = dropped - self.dropped_reported, dropped
+        return new
+
+    def check(self) -> None:
+        """BagError if the writer has failed."""
+        self.pipe.check()
+
+    def close(self) -> None:
+        self.pipe.close()

@@ -1,0 +1,109 @@
+"""The plant node's Port (amb_plant.runners.port) over rclpy: per-tick messages as pre-serialized CDR.
+
+Every per-tick message is encoded by amb_plant.cdr from the fields amb_plant.messages gives, published
+as bytes (4 us instead of 14 us for a message object) and handed to the bag recorder as the same
+bytes. Commands are taken raw and decoded (amb_plant.cdr); an undecodable one is rejected and counted.
+/clock, amb/state and amb/flash_temperature go out every ``clock``, ``state`` and ``flash`` ticks
+(``Decimation``); amb/contact once per window of ``contact`` ticks (runners.window).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from geometry_msgs.msg import Vector3Stamped
+from rclpy.qos import qos_profile_sensor_data
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState, Temperature
+
+from .. import interface as I
+from .. import kernel as K
+from .. import messages
+from ..cdr import ClockEncoder, JointStateEncoder, TemperatureEncoder, Vector3StampedEncoder
+from .runtime import COMMAND_IN, RELIABLE, SENSOR_OUT, running
+
+
+@dataclass
+class Decimation:
+    """Ticks between messages [ticks]: /clock, amb/state, amb/flash_temperature (in contact), amb/contact."""
+
+    clock: int = 1
+    state: int = 1
+    flash: int = 100
+    contact: int = 1
+
+
+class RosPort:
+    """Publishers, the command subscription and the encoders of the plant node (``node``: PlantNode)."""
+
+    def __init__(self, node, mode: str):
+        self.node = node
+        self.pub_clock = node.create_publisher(Clock, I.CLOCK, qos_profile_sensor_data)
+        self.pub_sensor = node.create_publisher(JointState, I.SENSOR, SENSOR_OUT[mode])
+        self.pub_contact = node.create_publisher(Vector3Stamped, I.CONTACT, RELIABLE)
+        self.pub_state = node.create_publisher(JointState, I.STATE, RELIABLE)
+        self.pub_flash = node.create_publisher(Temperature, I.FLASH, RELIABLE)
+        self.sub_command = node.create_subscription(Vector3Stamped, I.COMMAND, node.on_command, COMMAND_IN[mode],
+                                                    raw=True)
+        self.enc_sensor = JointStateEncoder(I.SENSOR_JOINTS, I.FRAME_ID)
+        self.enc_state = JointStateEncoder(I.STATE_JOINTS, I.FRAME_ID)
+        self.enc_vector = Vector3StampedEncoder(I.FRAME_ID)
+        self.enc_clock = ClockEncoder()
+        self.enc_temperature = TemperatureEncoder(I.FRAME_ID)
+        self.every = Decimation()
+        self.flash_ambient = 20.0
+        self.run = None        # the PlantRun being driven, set by the node
+        self.recorder = None   # the run's Recorder, or None
+
+    # ---------------------------------------------------------------- Port
+    def drain(self) -> None:
+        take, on_command = self.sub_command.handle.take_message, self.node.on_command
+        while (taken := take(Vector3Stamped, True)) is not None:
+            on_command(taken[0])
+
+    def send_sample(self, k: int, x: float, y: float) -> None:
+        run = self.run
+        ns = I.stamp_ns(k, run.rate)
+        position, velocity = messages.sensor_fields(k, run.rate, run.cfg["Omega"], x, y)
+        data = self.enc_sensor.encode(ns, position, velocity)
+        self.pub_sensor.publish(data)        # first: the controller's answer is the critical path
+        rec = self.recorder
+        if k % self.every.clock == 0:
+            clock = self.enc_clock.encode(ns)
+            self.pub_clock.publish(clock)
+            if rec is not None:
+                rec.write(I.CLOCK, ns, clock)
+        if rec is not None:
+            rec.write(I.SENSOR, ns, data)
+
+    def outputs(self, k: int, row, peak: float, share: float) -> None:
+        run, rec = self.run, self.recorder
+        ns = I.stamp_ns(k, run.rate)
+        data = self.enc_vector.encode(ns, float(row[K.R_FC]), peak, share)
+        self.pub_contact.publish(data)
+        if rec is not None:
+            rec.write(I.CONTACT, ns, data)
+        if k % self.every.state == 0:
+            position, velocity = messages.state_fields(row)
+            data = self.enc_state.encode(ns, position, velocity)
+            self.pub_state.publish(data)
+            if rec is not None:
+                rec.write(I.STATE, ns, data)
+        if share > 0.0 and run.flash_table is not None and k % self.every.flash == 0:
+            data = self.enc_temperature.encode(ns, self.flash_ambient + run.flash_table(float(row[K.R_FC])), 0.0)
+            self.pub_flash.publish(data)
+            if rec is not None:
+                rec.write(I.FLASH, ns, data)
+
+    def serve(self) -> None:
+        self.node.poller.poll()
+        if self.recorder is not None:
+            self.recorder.flush()
+
+    def wait(self, timeout: float) -> None:
+        self.node.poller.wait(timeout)
+        if self.recorder is not None:
+            self.recorder.flush()
+
+    def stopping(self) -> bool:
+        return not running() or self.node.reset_requested

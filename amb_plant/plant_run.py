@@ -1,0 +1,156 @@
+"""One run of the plant node, without ROS: what lives from tick 0 until the run ends or is reset.
+
+``PlantRun`` holds the plant, its running record (the last sim.window of rows), the configured
+velocity shock, shocks queued by the node's service, the command protocol (amb_plant.commands), the
+sensor model (amb_plant.sensor: what the sensor message reports) and, in realtime, the tick timing
+(amb_plant.timing). The mode runners (amb_plant.runners) drive it one tick at a time through
+``begin_tick`` / ``end_tick``; the node adds its ROS endpoints around it and reports ``summary()``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .commands import CommandProtocol
+from .events import episodes_as_dicts
+from .params import Config
+from .plant import Plant, shock_text
+from .preflight import check as preflight
+from .results import RunningRecord, window_outcome
+from .sensor import SensorModel
+from .simulator import schedule_shock, ticks_of
+from .thermal import MaxRiseTable
+from .timing import TickTiming
+
+_FLASH_KEYS = ("R_r", "R_b", "l_b", "E_r", "E_b", "nu_r", "nu_b", "K_r", "K_b", "kappa_r", "kappa_b", "mu", "Omega",
+               "flash.omega_c")
+
+
+_flash_cache: dict[tuple, MaxRiseTable | None] = {}
+
+
+def flash_table(cfg: Config) -> MaxRiseTable | None:
+    """The flash-rise table of ``cfg`` (0.5 s to build), built again only when what it depends on changed."""
+    key = tuple(cfg[k] for k in _FLASH_KEYS)
+    if key not in _flash_cache:
+        _flash_cache.clear()
+        _flash_cache[key] = MaxRiseTable(cfg) if cfg["flash.omega_c"] or cfg["Omega"] else None
+    return _flash_cache[key]
+
+
+class PlantRun:
+    """A run from tick 0 of ``cfg`` in sync mode ``mode`` (lockstep, realtime, internal)."""
+
+    def __init__(self, cfg: Config, mode: str, policy: str = "hold"):
+        self.cfg = cfg
+        self.mode = mode
+        self.notes = [*cfg.notes, *preflight(cfg)]
+        self.plant = Plant(cfg)
+        self.plant.warm_up()
+        self.rate = cfg["sim.rate_hz"]
+        self.n = ticks_of(cfg)
+        self.delay = cfg["controller.delay_samples"]
+        self.record = RunningRecord(cfg)
+        self.kick_tick, self.kick = schedule_shock(cfg, self.plant)
+        self.protocol = CommandProtocol(cfg["amb.bias_voltage"], lockstep=mode == "lockstep", policy=policy)
+        self.sensor = SensorModel.from_config(cfg)
+        self.timing = TickTiming(self.rate) if mode == "realtime" else None
+        self.flash_table = flash_table(cfg)
+        self.pending = (0.0, 0.0)       # delay 1: the command answering the previous sample
+        self.queued_shock: Config | None = None
+        self.shocks = 0
+        self.end_reason = ""            # set when the run ends: completed, diverged ..., stopped ...
+        self.failed = ""                # set when the run failed (exit code FAILED)
+        self.wall = 0.0                 # wall time spent ticking [s]
+        self.messages: list[str] = []   # log lines for the node (shocks applied)
+
+    @property
+    def finished(self) -> bool:
+        return bool(self.end_reason)
+
+    def measure(self) -> tuple[int, float, float]:
+        """Sample k and what the sensors report for it (x, y [m]): the true displacement through the model."""
+        plant = self.plant
+        x, y = self.sensor.read(float(plant.state[0]), float(plant.state[1]))
+        return plant.tick, x, y
+
+    def begin_tick(self) -> np.ndarray:
+        """Shocks due now; the current tick's record row (state sampled now), to be completed by end_tick."""
+        k = self.plant.tick
+        if k == self.kick_tick:
+            self.plant.add_velocity(*self.kick)
+        if self.queued_shock is not None:
+            self.apply_queued_shock()
+        row = self.record.row(k)
+        self.plant.record(row)
+        return row
+
+    def end_tick(self, row: np.ndarray, command: tuple[float, float]) -> None:
+        """Hold ``command`` [V] over the tick, complete its row and check the run's end."""
+        self.plant.step_recorded(row, *command)
+        self.record.commit(self.plant.tick - 1)
+        self.check_end()
+
+    def check_end(self) -> None:
+        """The run ends when the integration diverged or sim.duration is reached."""
+        if self.finished:
+            return
+        if math.isfinite(self.plant.diverged_at):
+            self.failed = f"diverged at t = {self.plant.diverged_at:.6g} s"
+            self.end(self.failed)
+        elif self.plant.tick >= self.n:
+            self.end("completed")
+
+    def end(self, reason: str) -> None:
+        if not self.end_reason:
+            self.end_reason = reason
+            if reason.startswith("failed") and not self.failed:
+                self.failed = reason
+
+    def queue_shock(self, cfg: Config) -> None:
+        self.queued_shock = cfg
+
+    def apply_queued_shock(self) -> None:
+        cfg, self.queued_shock = self.queued_shock, None
+        self.shocks += 1
+        self.messages.append(f"shock at tick {self.plant.tick}: {self.plant.apply_shock(cfg)}")
+
+    def shock_text(self) -> str:
+        return shock_text(self.queued_shock or self.cfg)
+
+    def contact_state(self) -> dict:
+        """What ~/contact_state reports (README)."""
+        p = self.plant
+        last_end = p.last_contact_end
+        window = int(round(self.cfg["sim.window"] * self.rate))
+        outcome = window_outcome(self.record.last(window), self.cfg) if p.tick >= window else "undetermined"
+        return {
+            "in_contact": p.in_contact,
+            "contact_episodes": p.episode_count,
+            "peak_contact_force_N": p.peak_force,
+            "contact_force_N": p.contact_force,
+            "time_since_last_contact_s": 0.0 if p.in_contact else (None if math.isnan(last_end) else p.t - last_end),
+            "outcome": outcome,
+            "t_s": p.t,
+            "tick": p.tick,
+        }
+
+    def summary(self) -> dict:
+        """``amb sim``'s summary of the run so far, the tick rate, the command protocol's report, and in
+        realtime the tick timing (amb_plant.timing)."""
+        out: dict = {"mode": self.mode, "end": self.end_reason or "running"}
+        p = self.plant
+        if p.tick:
+            out.update(self.record.summary(p.episode_count, p.in_contact, self.wall, diverged_at=p.diverged_at,
+                                           notes=self.notes))
+            out["episodes"] = episodes_as_dicts(p.episode_table())
+        out["ticks_per_s"] = p.tick / self.wall if self.wall > 0 else 0.0
+        out["shocks"] = self.shocks
+        if self.mode != "internal":
+            out.update(self.protocol.report(self.rate))
+        if self.timing is not None:
+            out.update(self.timing.summary())
+        return out
+

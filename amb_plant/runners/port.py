@@ -1,0 +1,62 @@
+"""What a runner needs from the node: the Port (messages in and out), its settings and a log.
+
+The ROS implementation is amb_plant.nodes.ros_port.RosPort; tests drive the runners with a Port of
+plain Python (a controller that answers with known delays, a fake clock).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Callable, Protocol
+
+import numpy as np
+
+from ..timing import Thresholds
+
+
+class Port(Protocol):
+    """Messages between a runner and the world; commands go to the run's protocol through ``drain``."""
+
+    def drain(self) -> None:
+        """Hand every command received so far to the run's command protocol (non-blocking)."""
+
+    def send_sample(self, k: int, x: float, y: float) -> None:
+        """Publish sample k: the sensor reading x, y [m] (and /clock when due)."""
+
+    def outputs(self, k: int, row: np.ndarray, peak: float, share: float) -> None:
+        """Publish tick k's outputs: amb/contact (f_c of ``row``, ``peak`` [N], contact ``share``), and
+        amb/state and amb/flash_temperature when due. ``row``: kernel.REC_COLUMNS."""
+
+    def serve(self) -> None:
+        """Slack work, a few microseconds: one service or subscription polled, the bag flushed."""
+
+    def wait(self, timeout: float) -> None:
+        """Block up to ``timeout`` [s], dispatching whatever arrives (commands, service calls)."""
+
+    def stopping(self) -> bool:
+        """A stop or a reset was requested: leave any wait."""
+
+
+class Log(Protocol):
+    def info(self, message: str) -> None: ...
+
+    def warning(self, message: str) -> None: ...
+
+
+@dataclass
+class Settings:
+    """The node parameters a runner reads (amb_plant.nodes.plant_node), read again at each use.
+
+    command_timeout [s]; timeout_policy (commands.POLICIES); contact_decimation [ticks] (amb/contact
+    every N ticks, with the window's peak force and mean share; lockstep and realtime);
+    publish_decimation [ticks] (internal mode: amb/sensor and amb/contact per window); thresholds for /diagnostics;
+    clock: wall clock [s] (time.perf_counter; tests pass a fake one).
+    """
+
+    command_timeout: float = 1.0
+    timeout_policy: str = "hold"
+    contact_decimation: int = 1
+    publish_decimation: int = 1
+    thresholds: Thresholds = field(default_factory=Thresholds)
+    clock: Callable[[], float] = time.perf_counter

@@ -1,0 +1,74 @@
+"""Realtime: tick k starts at its wall-clock due time t0 + (k - k0) / rate and holds the newest valid
+command received (zero-order hold), whatever sample it answers; its age in ticks is measured.
+
+Per tick, on the critical path: the commands received are taken (non-blocking), sample k goes out, the
+newest command is applied and the physics step runs. Everything else (service calls, the bag's
+hand-off, /diagnostics) runs in the slack before the next due time, a few microseconds at a time
+(Port.serve). (t0, k0) are taken when ticking starts or resumes, so start-up and pauses are not
+counted as lateness. The controller counts as lost after ``command_timeout`` s of wall time without
+a valid command (commands.CommandProtocol.newest); the policy ``stop`` then ends the run.
+"""
+
+from __future__ import annotations
+
+from .port import Log, Port, Settings
+from .window import Windows
+
+SERVE_MARGIN = 30e-6   # s: slack work only while the next tick is at least this far away
+
+
+class Realtime:
+    def __init__(self, run, port: Port, settings: Settings, log: Log):
+        self.run, self.port, self.settings, self.log = run, port, settings, log
+        self.windows = Windows(settings.contact_decimation, run.n)
+        self.period = 1.0 / run.rate
+        self.origin = (0.0, 0)
+        self.started = 0.0
+        self.last_valid = (0, 0.0)      # protocol.valid count and the wall time it last changed
+
+    def start(self) -> None:
+        now = self.settings.clock()
+        self.origin = (now, self.run.plant.tick)
+        self.started = now - self.run.wall
+        self.last_valid = (self.run.protocol.valid, now)
+
+    def stop(self) -> None:
+        pass
+
+    def step(self) -> None:
+        run, port, clock = self.run, self.port, self.settings.clock
+        p = run.protocol
+        k = run.plant.tick
+        t0, k0 = self.origin
+        due = t0 + (k - k0) * self.period
+        now = clock()
+        while now < due:
+            if due - now > SERVE_MARGIN:
+                port.serve()
+            now = clock()
+        lateness = now - due
+        row = run.begin_tick()
+        port.drain()
+        _, x, y = run.measure()
+        port.send_sample(k, x, y)
+        p.published(k)
+        if p.valid != self.last_valid[0]:
+            self.last_valid = (p.valid, now)
+        p.policy = self.settings.timeout_policy
+        was_lost = p.lost
+        timeout = self.settings.command_timeout
+        command = p.newest(k, now - self.last_valid[1], timeout)
+        if p.lost and not was_lost:
+            self.log.warning(f"no valid command for {timeout:g} s at tick {k}: controller lost, policy {p.policy}")
+            if p.policy == "stop":
+                run.end(f"stopped: no command for {timeout:g} s at tick {k}")
+                return
+        elif was_lost and not p.lost:
+            self.log.info(f"controller answering again at tick {k}")
+        age = p.age(k)
+        run.timing.tick(lateness, age)
+        run.end_tick(row, command)
+        w = self.windows.add(k, row)
+        if w is not None:
+            port.outputs(w.first, w.row, w.peak, w.share)
+        run.wall = clock() - self.started

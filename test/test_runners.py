@@ -1,0 +1,197 @@
+"""The sync-mode runners (amb_plant.runners) without DDS: a Port of plain Python whose controller answers
+with known delays, and a fake wall clock."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from amb_controller import laws
+from amb_plant import Config
+from amb_plant import kernel as K
+from amb_plant.plant_run import PlantRun
+from amb_plant.runners import Settings, build
+from amb_plant.simulator import simulate
+from amb_plant.timing import Thresholds, TickTiming, assess
+
+CASE = ["sim.duration=0.02", "sim.window=0.01"]   # 200 ticks; the running record keeps the last 100
+
+
+class Clock:
+    """Wall time that moves only when read: ``step`` s per read, plus what the port spends."""
+
+    def __init__(self, step: float = 2e-6):
+        self.t, self.step = 100.0, step
+
+    def __call__(self) -> float:
+        self.t += self.step
+        return self.t
+
+
+class Log:
+    def __init__(self):
+        self.lines = []
+
+    def info(self, message):
+        self.lines.append(message)
+
+    warning = info
+
+
+class Port:
+    """A controller running the configured law that answers sample k ``delay(k)`` ticks later (None: never);
+    its answer reaches the plant at the drain of tick k + delay. ``cost(k)`` [s] is added to the clock
+    when sample k is sent (an artificially slow tick)."""
+
+    def __init__(self, run: PlantRun, clock: Clock, delay=lambda k: 0, cost=lambda k: 0.0):
+        self.run, self.clock, self.delay, self.cost = run, clock, delay, cost
+        self.law = laws.build(run.cfg)
+        self.due: list[tuple[int, int, float, float]] = []
+        self.sent, self.out = [], []
+        self.served = 0
+
+    def drain(self) -> None:
+        now = self.run.plant.tick
+        for item in [d for d in self.due if d[0] <= now]:
+            self.due.remove(item)
+            self.run.protocol.receive(*item[1:])
+
+    def send_sample(self, k, x, y) -> None:
+        self.clock.t += self.cost(k)
+        s = self.run.plant.sample()._replace(x=x, y=y)
+        self.sent.append(s)
+        vx, vy = self.law(s)
+        d = self.delay(k)
+        if d is not None:
+            self.due.append((k + d, k, vx, vy))
+
+    def outputs(self, k, row, peak, share) -> None:
+        self.out.append((k, float(row[K.R_FC]), peak, share))
+
+    def serve(self) -> None:
+        self.served += 1
+
+    def wait(self, timeout) -> None:
+        self.clock.t += timeout
+
+    def stopping(self) -> bool:
+        return False
+
+
+def drive(mode, overrides=(), **port_kw):
+    cfg = Config.load(None, [*CASE, *overrides])
+    run = PlantRun(cfg, mode)
+    clock = Clock()
+    port = Port(run, clock, **port_kw)
+    settings = Settings(clock=clock, command_timeout=0.5)
+    runner = build(mode, run, port, settings, Log())
+    clock.t += 5.0            # start-up: must not count as lateness
+    runner.start()
+    while not run.finished:
+        runner.step()
+    return run, port, runner
+
+
+def test_lockstep_over_a_port_equals_the_headless_core():
+    """The lockstep protocol with an immediate answer is exactly amb sim (delay line included)."""
+    run, port, _ = drive("lockstep")
+    headless = simulate(run.cfg)
+    assert run.plant.tick == len(headless.rec)
+    np.testing.assert_array_equal(run.record.last(100), headless.rec[-100:])   # the record keeps sim.window
+    assert run.summary()["peak_contact_force_N"] == headless.summary()["peak_contact_force_N"]
+    assert run.protocol.report(run.rate)["answered_share"] == 1.0
+
+
+@pytest.mark.parametrize("delay", [1, 3, 7])
+def test_realtime_applies_the_newest_command_and_reports_its_age(delay):
+    """Answers arriving ``delay`` ticks after their sample are applied at that tick: age == delay, and
+    the voltage held over tick k is the law's answer to sample k - delay."""
+    run, port, _ = drive("realtime", delay=lambda k: delay)
+    age = run.timing.age[:run.timing.count]
+    assert np.all(np.isnan(age[:delay])) and np.all(age[delay:] == delay)
+    s = run.summary()
+    assert s["command_age_p50_ticks"] == s["command_age_p99_ticks"] == delay
+    assert s["answered_share"] == pytest.approx((run.n - delay) / run.n)
+    # replay the law on the samples sent: the answer to sample k is applied during tick k + delay
+    law = laws.build(run.cfg)
+    rows = run.record.last(100)
+    answers = [law(s) for s in port.sent]
+    for k in range(run.n - 100, run.n):
+        assert rows[k - (run.n - 100), K.R_VCX] == pytest.approx(answers[k - delay][0], abs=1e-12)
+
+
+def test_realtime_skips_stale_answers_and_rejects_early_ones():
+    """Every other sample answered, at once: half the samples answered. An answer to a sample still
+    to come is rejected and never applied."""
+    run, _, _ = drive("realtime", delay=lambda k: 1 if k % 2 == 0 else None)
+    assert run.summary()["answered_share"] == pytest.approx(0.5, abs=0.01)
+    cfg = Config.load(None, CASE)
+    early = PlantRun(cfg, "realtime")
+    early.protocol.published(3)
+    assert early.protocol.receive(9, 1.0, 1.0) == "rejected"
+    assert early.protocol.newest(4, 0.0, 1.0) == (0.0, 0.0)
+
+
+def test_realtime_start_up_is_not_lateness():
+    """The clock advanced 5 s before start(): the ticks are still on time (a fake clock of 2 us per read)."""
+    run, _, _ = drive("realtime")
+    late = run.timing.lateness[:run.timing.count]
+    assert late.max() < 1e-4
+    assert run.summary()["late_share"] == 0.0
+
+
+def test_realtime_serves_services_in_the_slack():
+    _, port, _ = drive("realtime")
+    assert port.served > 0
+
+
+def test_diagnostics_levels_follow_the_timing():
+    """OK when on time; WARN when every 10th tick is 250 us late (10 % > 1 %); ERROR when every tick
+    costs 150 us, beyond the 100 us period."""
+    limits = Thresholds()
+    levels = {}
+    for name, cost in (("fine", lambda k: 0.0), ("some", lambda k: 250e-6 if k % 10 == 5 else 0.0),
+                       ("slow", lambda k: 150e-6)):
+        run, _, _ = drive("realtime", cost=cost)
+        levels[name] = assess(run.timing.window(run.wall), run.rate, limits)[0]
+    assert levels == {"fine": "OK", "some": "WARN", "slow": "ERROR"}
+
+
+def test_command_age_beyond_the_limit_warns():
+    run, _, _ = drive("realtime", delay=lambda k: 12)
+    level, text = assess(run.timing.window(run.wall), run.rate, Thresholds(command_age_ticks=10))
+    assert level == "WARN" and "command age" in text
+
+
+def test_contact_decimation_publishes_one_message_per_window_with_its_peak():
+    """A shock into the bearing; contact every 7 ticks: one message per window starting at multiples
+    of 7, each with the largest peak and the mean share of its ticks (checked against the record)."""
+    cfg = Config.load(None, ["sim.duration=0.01", "sim.window=0.01"])
+    run = PlantRun(cfg, "lockstep")
+    clock = Clock()
+    port = Port(run, clock)
+    runner = build("lockstep", run, port, Settings(clock=clock, contact_decimation=7), Log())
+    runner.start()
+    while not run.finished:
+        runner.step()
+    rows = run.record.last(run.n)
+    firsts = [k for k, *_ in port.out]
+    assert firsts == list(range(0, run.n, 7))
+    for k, f_c, peak, share in port.out:
+        window = rows[k:k + 7]
+        assert f_c == rows[k, K.R_FC] and peak == window[:, K.R_FPEAK].max()
+        assert share == pytest.approx(window[:, K.R_CONTACT].mean())
+    assert max(peak for *_, peak, _ in port.out) > 0          # the run touched down
+
+
+def test_timing_window_counts_only_the_ticks_since_the_last_window():
+    t = TickTiming(1e4, capacity=8)
+    for k in range(20):
+        t.tick(1e-3 if k < 10 else 0.0, k)
+    w = t.window(0.002)
+    assert w["ticks"] == 20 and w["late_share"] == 0.5      # counted over the window, not only the ring's 8
+    assert w["lateness_max_s"] == 1e-3 and w["command_age_p50_ticks"] == 9 and w["command_age_p99_ticks"] == 19
+    assert t.window(0.003)["ticks"] == 0
+    assert math.isclose(t.summary()["command_age_p50_ticks"], 15.5)
