@@ -1,12 +1,13 @@
-"""Benchmark (not a test): lockstep ticks per second against the raw rclpy round-trip rate, and realtime
-mode's tick lateness at 10 kHz, measured in the same run on this machine.
+"""Benchmark (not a test): lockstep ticks per second against the raw rclpy round-trip rate, measured in
+the same run on this machine (realtime mode: bench/bench_realtime.py).
 
     python bench/bench_ros.py [--ticks 4000]
 
 Baseline: two processes exchange the plant's message types (sensor_msgs/JointState out,
 geometry_msgs/Vector3Stamped back, reliable), one message each way per round trip, both sides
-spinning the executor the nodes use (rclpy's EventsExecutor): the fastest a lockstep loop could go
-with rclpy here. The SingleThreadedExecutor's rate is printed for reference.
+spinning rclpy's EventsExecutor (its fastest executor; the SingleThreadedExecutor's rate is printed
+for reference). The nodes themselves spin no executor: they publish pre-serialized CDR and take raw
+messages from a wait set (amb_plant.nodes.poller), which is why lockstep can beat this baseline.
 DDS stays on loopback (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST) in a domain of its own.
 """
 
@@ -37,7 +38,7 @@ def echo(kind: str) -> None:
     from geometry_msgs.msg import Vector3Stamped
     from sensor_msgs.msg import JointState
 
-    from amb_plant.nodes.plant_node import RELIABLE, STOP, running
+    from amb_plant.nodes.runtime import RELIABLE, STOP, running
 
     signal.signal(signal.SIGINT, lambda signum, frame: STOP.set())   # as the nodes: a flag, not an exception
     rclpy.init(signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
@@ -64,7 +65,7 @@ def raw_round_trips(n: int, kind: str = "events") -> float:
     from geometry_msgs.msg import Vector3Stamped
     from sensor_msgs.msg import JointState
 
-    from amb_plant.nodes.plant_node import RELIABLE
+    from amb_plant.nodes.runtime import RELIABLE
 
     proc = subprocess.Popen([sys.executable, __file__, "--echo", kind], env=os.environ)
     ctx = rclpy.Context()
@@ -132,17 +133,12 @@ def main() -> None:
     print("lockstep plant+controller              " + " ".join(f"{lk['ticks_per_s']:.0f}" for lk in locks)
           + f" ticks/s over {lock['ticks']} ticks")
     print("ratio lockstep / raw, per pair          " + " ".join(f"{r:.2f}" for r in ratios)
-          + f"; median {statistics.median(ratios):.2f} (target >= 0.8)")
+          + f"; median {statistics.median(ratios):.2f} (target >= 0.9)")
     with tempfile.TemporaryDirectory() as tmp:
         recorded = [run_experiment(cfg, "lockstep", bag=Path(tmp) / f"bag{i}")["ticks_per_s"] for i in range(2)]
     plain = statistics.median(lk["ticks_per_s"] for lk in locks)
     print("lockstep recording a bag               " + " ".join(f"{r:.0f}" for r in recorded)
           + f" ticks/s, {statistics.median(recorded) / plain:.2f} of the median lockstep rate without")
-    rt = run_experiment(cfg, "realtime")
-    print(f"realtime at 10 kHz: {rt['ticks_per_s']:.0f} ticks/s, "
-          f"tick lateness p50 {rt['lateness_p50_s'] * 1e3:.1f} ms, "
-          f"p99 {rt['lateness_p99_s'] * 1e3:.1f} ms, late ticks (> 1 period) {100 * rt['late_share']:.1f} %, "
-          f"command age p50 {rt['command_age_p50_s'] * 1e3:.1f} ms")
     internal = run_experiment(cfg, "internal")
     print(f"internal (PID in the compiled loop, all topics published): {internal['ticks_per_s']:.0f} ticks/s")
 

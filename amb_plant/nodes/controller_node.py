@@ -39,7 +39,7 @@ OWN = (
               choices=("lockstep", "realtime"), read_only=True),
     NodeParam("diagnostics_period", 1.0, "s", "wall time between /diagnostics messages", lo=0.01, hi=3600.0),
 )
-WAIT = 0.1  # s: longest blocking wait, so that a stop request is seen promptly
+IDLE = 0.01  # s: longest wait for a sample; then every service is polled (and a stop request seen)
 
 
 class ControllerNode(Node):
@@ -56,7 +56,7 @@ class ControllerNode(Node):
         self.pub_harmonic = self.create_publisher(Vector3Stamped, I.HARMONIC, 10)
         self.sub_sensor = self.create_subscription(JointState, I.SENSOR, self._on_sample, SENSOR_IN[mode], raw=True)
         self.create_service(SetBool, "~/" + I.ENABLE_HARMONIC, self._srv_enable)
-        self.poller = Poller(self)
+        self.poller = Poller(self, exclude=(self.sub_sensor,))
         self.diagnostics = Diagnostics(self, f"{self.get_fully_qualified_name()}: controller")
         self.encoder = Vector3StampedEncoder("")
         self.command = b""
@@ -77,14 +77,19 @@ class ControllerNode(Node):
         self.get_logger().info(f"retuned at the next sample: {what}")
 
     def run(self) -> None:
-        take = self.sub_sensor.handle.take_message
+        """Wait for a sample, answer every one waiting, then serve one service (all of them when no sample
+        came for IDLE s): while samples flow each service is polled every few samples, at a few us each."""
+        take, poller, sub = self.sub_sensor.handle.take_message, self.poller, self.sub_sensor
         next_diag = time.perf_counter()
         while running():
+            poller.wait_for(sub, IDLE)
             taken = take(JointState, True)
-            if taken is not None:        # a sample waiting: answer it without a wait (the common case)
+            if taken is None:
+                poller.poll_all()
+            while taken is not None:
                 self._on_sample(taken[0])
-            else:
-                self.poller.wait(WAIT)
+                taken = take(JointState, True)
+            poller.poll()
             now = time.perf_counter()
             if now >= next_diag:
                 self.publish_diagnostics()

@@ -138,7 +138,7 @@ def run_experiment(cfg: Config, mode: str = "lockstep", plant_params: dict | Non
         tmp = Path(tmp)
         summary_path = tmp / "summary.json"
         own = {"mode": mode, "exit_at_end": True, "summary_path": str(summary_path), "diagnostics_period": 0.5,
-               **recording, **(plant_params or {})}
+               **recording, **({"cpu": loop_cpu()} if mode == "realtime" else {}), **(plant_params or {})}
         params = params_file(cfg, own, tmp / "params.yaml", {"mode": mode} if mode != "internal" else None)
         logs = {n: open(tmp / f"{n}.log", "w+") for n in ("plant", "controller")}
         procs: dict[str, subprocess.Popen] = {}
@@ -149,7 +149,8 @@ def run_experiment(cfg: Config, mode: str = "lockstep", plant_params: dict | Non
                 argv = command + ros_args(None, ns) if command else node_command("controller", params, ns)
                 try:
                     procs["controller"] = subprocess.Popen(argv, env=env, stdout=logs["controller"],
-                                                           stderr=subprocess.STDOUT)
+                                                           stderr=subprocess.STDOUT,
+                                                           preexec_fn=_away_from(own.get("cpu", -1)))
                 except OSError as exc:
                     raise ParameterError(f"--controller {controller!r} cannot be started: {exc}") from None
             if no_controller:
@@ -190,6 +191,19 @@ def run_experiment(cfg: Config, mode: str = "lockstep", plant_params: dict | Non
             tail = tails["controller"].strip().splitlines()[-1:] or ["(no output)"]
             summary["controller_log_tail"] = tail[0]
         return summary
+
+
+def loop_cpu() -> int:
+    """Realtime: the CPU the plant's loop gets to itself (the last one allowed; -1 on a single CPU)."""
+    cpus = sorted(os.sched_getaffinity(0))
+    return cpus[-1] if len(cpus) > 1 else -1
+
+
+def _away_from(cpu: int):
+    """For a child process: the CPUs other than ``cpu`` (the plant's loop, plant parameter ``cpu``)."""
+    if cpu < 0 or not os.sched_getaffinity(0) - {cpu}:
+        return None
+    return lambda: os.sched_setaffinity(0, os.sched_getaffinity(0) - {cpu})
 
 
 def _interrupt(signum, frame):

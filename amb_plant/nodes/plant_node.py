@@ -16,10 +16,12 @@ publisher on amb/command or a second plant on amb/sensor is warned about, counte
 
 from __future__ import annotations
 
+import contextlib
 import gc
 import json
 import os
 import sys
+import threading
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -90,6 +92,20 @@ NOTE_EVERY = 5.0      # s between "waiting for a controller" log lines
 IDLE_WAIT = 0.05      # s: longest blocking wait while not ticking
 REALTIME_DECIMATION = 10   # /clock, amb/state, amb/contact every this many ticks in realtime by default
 SUCCESS, FAILURE = TransitionCallbackReturn.SUCCESS, TransitionCallbackReturn.FAILURE
+
+
+def pin_loop(cpu: int) -> str:
+    """The calling thread (the loop) on ``cpu`` alone; the process's other threads (DDS, logging) on the
+    other CPUs, so that they do not preempt the loop. Returns what was done."""
+    others = os.sched_getaffinity(0) - {cpu}
+    me = threading.get_native_id()
+    if others:
+        for task in os.listdir("/proc/self/task"):
+            if int(task) != me:
+                with contextlib.suppress(OSError):     # a thread may have ended meanwhile
+                    os.sched_setaffinity(int(task), others)
+    os.sched_setaffinity(0, {cpu})
+    return f"loop on CPU {cpu}, other threads on {sorted(others)}"
 
 
 class PlantNode(LifecycleNode):
@@ -323,8 +339,7 @@ class PlantNode(LifecycleNode):
         v, out = self.params.values, {}
         if v["cpu"] >= 0:
             try:
-                os.sched_setaffinity(0, {v["cpu"]})
-                out["cpu"] = v["cpu"]
+                out["cpu"] = pin_loop(v["cpu"])
             except OSError as exc:
                 out["cpu"] = f"not pinned to CPU {v['cpu']}: {exc.strerror}"
         if v["fifo_priority"]:

@@ -35,6 +35,7 @@ class Poller:
         self.entities = [e for e in self.all if not any(e is x for x in self.exclude)]
         self._next = 0
         self._wait_set = _rclpy.WaitSet(len(subscriptions), 0, 0, 0, len(services), 0, self.node.context.handle)
+        self._one = _rclpy.WaitSet(1, 0, 0, 0, 0, 0, self.node.context.handle)
 
     def poll(self) -> bool:
         """Take from the next entity; True if it had something (then dispatched)."""
@@ -86,3 +87,11 @@ class Poller:
             for e in self.all:
                 if e.handle.pointer in ready:
                     self._dispatch(e)
+
+    def wait_for(self, subscription, timeout: float) -> None:
+        """Block up to ``timeout`` [s] until ``subscription`` has a message (nothing dispatched): a wait on
+        one entity, a few microseconds cheaper per wake-up than ``wait``."""
+        ws = self._one
+        ws.clear_entities()
+        ws.add_subscription(subscription.handle)
+        ws.wait(max(0, int(timeout * 1e9)))

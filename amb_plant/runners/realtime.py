@@ -1,8 +1,8 @@
 """Realtime: tick k starts at its wall-clock due time t0 + (k - k0) / rate and holds the newest valid
 command received (zero-order hold), whatever sample it answers; its age in ticks is measured.
 
-Per tick, on the critical path: the commands received are taken (non-blocking), sample k goes out, the
-newest command is applied and the physics step runs. Everything else (service calls, the bag's
+Per tick, on the critical path: sample k goes out, the commands received so far are taken
+(non-blocking), the newest valid one is applied and the physics step runs. Everything else (service calls, the bag's
 hand-off, /diagnostics) runs in the slack before the next due time, a few microseconds at a time
 (Port.serve). (t0, k0) are taken when ticking starts or resumes, so start-up and pauses are not
 counted as lateness. The controller counts as lost after ``command_timeout`` s of wall time without
@@ -48,10 +48,10 @@ class Realtime:
             now = clock()
         lateness = now - due
         row = run.begin_tick()
-        port.drain()
         _, x, y = run.measure()
         port.send_sample(k, x, y)
         p.published(k)
+        port.drain()
         if p.valid != self.last_valid[0]:
             self.last_valid = (p.valid, now)
         p.policy = self.settings.timeout_policy
