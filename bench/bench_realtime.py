@@ -268,12 +268,15 @@ def check_summary(summary: dict) -> dict:
 
 
 def plant_alone(seconds: float) -> dict:
-    """The project's plant node alone in realtime mode; its JSON summary."""
+    """The project's plant node alone in realtime mode, its loop pinned as ``amb experiment`` pins it
+    (experiment.loop_cpu); its JSON summary."""
+    from amb_plant.nodes.experiment import loop_cpu
+
     with tempfile.TemporaryDirectory() as tmp:
         path, err = Path(tmp) / "summary.json", Path(tmp) / "stderr.txt"
         cmd = [sys.executable, "-m", "amb_plant.nodes.plant_node", "--ros-args", "-p", "mode:=realtime",
                "-p", "wait_for_controller:=false", "-p", "exit_at_end:=true", "-p", f"summary_path:={path}",
-               "-p", f"sim.duration:={seconds}"]
+               "-p", f"sim.duration:={seconds}", "-p", f"cpu:={loop_cpu()}"]
         with open(err, "w") as stderr:
             proc = subprocess.Popen(cmd, env=os.environ, stdout=subprocess.DEVNULL, stderr=stderr)
             try:

@@ -3,10 +3,14 @@
 
 Contract (README, "Interface contract"): read sensor_msgs/JointState on amb/sensor (position = x, y [m],
 spin angle [rad]); answer each sample at once with geometry_msgs/Vector3Stamped on amb/command
-(vector.x, vector.y = control voltages [V]) carrying the sample's header.stamp. Both reliable. A repeated
-stamp is answered with the same command. This one is a PD law at the plant's 10 kHz sample rate.
+(vector.x, vector.y = control voltages [V]) carrying the sample's header.stamp. A repeated stamp is
+answered with the same command. This one is a PD law at the plant's 10 kHz sample rate.
 
-    python3 examples/external_controller.py [--ros-args -p kp:=24796.5 -p kd:=18.251]
+QoS (README, "QoS"): against a lockstep plant both topics reliable with a deep queue, so that no sample
+is lost; against a realtime plant (-p realtime:=true) best effort, keep last 1, so that the controller
+always answers the newest sample instead of working through a queue of stale ones.
+
+    python3 examples/external_controller.py [--ros-args -p kp:=24796.5 -p kd:=18.251 -p realtime:=false]
 """
 
 import rclpy
@@ -16,7 +20,8 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, QoSReliabilityPolicy
 from sensor_msgs.msg import JointState
 
-QOS = QoSProfile(depth=1000, reliability=QoSReliabilityPolicy.RELIABLE)
+LOCKSTEP = QoSProfile(depth=1000, reliability=QoSReliabilityPolicy.RELIABLE)
+REALTIME = QoSProfile(depth=1, reliability=QoSReliabilityPolicy.BEST_EFFORT)
 
 
 class PDController(Node):
@@ -26,8 +31,9 @@ class PDController(Node):
         self.kd = self.declare_parameter("kd", 18.251).value        # [V s/m]
         self.dt = 1.0 / self.declare_parameter("rate_hz", 10000.0).value
         self.v_max = self.declare_parameter("v_max", 10.0).value    # [V]
-        self.pub = self.create_publisher(Vector3Stamped, "amb/command", QOS)
-        self.create_subscription(JointState, "amb/sensor", self.on_sample, QOS)
+        qos = REALTIME if self.declare_parameter("realtime", False).value else LOCKSTEP
+        self.pub = self.create_publisher(Vector3Stamped, "amb/command", qos)
+        self.create_subscription(JointState, "amb/sensor", self.on_sample, qos)
         self.last = None          # (stamp, x, y) of the previous sample
         self.cmd = Vector3Stamped()
 

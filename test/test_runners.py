@@ -49,7 +49,7 @@ class Port:
         self.run, self.clock, self.delay, self.cost = run, clock, delay, cost
         self.law = laws.build(run.cfg)
         self.due: list[tuple[int, int, float, float]] = []
-        self.sent, self.out = [], []
+        self.sent, self.out, self.ticks_out = [], [], []
         self.served = 0
 
     def drain(self) -> None:
@@ -67,7 +67,10 @@ class Port:
         if d is not None:
             self.due.append((k + d, k, vx, vy))
 
-    def outputs(self, k, row, peak, share) -> None:
+    def outputs(self, k, row) -> None:
+        self.ticks_out.append(k)
+
+    def contact(self, k, row, peak, share) -> None:
         self.out.append((k, float(row[K.R_FC]), peak, share))
 
     def serve(self) -> None:
@@ -178,7 +181,7 @@ def test_contact_decimation_publishes_one_message_per_window_with_its_peak():
         runner.step()
     rows = run.record.last(run.n)
     firsts = [k for k, *_ in port.out]
-    assert firsts == list(range(0, run.n, 7))
+    assert firsts == list(range(0, run.n, 7)) and port.ticks_out == list(range(run.n))
     for k, f_c, peak, share in port.out:
         window = rows[k:k + 7]
         assert f_c == rows[k, K.R_FC] and peak == window[:, K.R_FPEAK].max()

@@ -76,20 +76,24 @@ class RosPort:
         if rec is not None:
             rec.write(I.SENSOR, ns, data)
 
-    def outputs(self, k: int, row, peak: float, share: float) -> None:
-        run, rec = self.run, self.recorder
-        ns = I.stamp_ns(k, run.rate)
+    def contact(self, k: int, row, peak: float, share: float) -> None:
+        ns = I.stamp_ns(k, self.run.rate)
         data = self.enc_vector.encode(ns, float(row[K.R_FC]), peak, share)
         self.pub_contact.publish(data)
-        if rec is not None:
-            rec.write(I.CONTACT, ns, data)
+        if self.recorder is not None:
+            self.recorder.write(I.CONTACT, ns, data)
+
+    def outputs(self, k: int, row) -> None:
+        run, rec = self.run, self.recorder
         if k % self.every.state == 0:
+            ns = I.stamp_ns(k, run.rate)
             position, velocity = messages.state_fields(row)
             data = self.enc_state.encode(ns, position, velocity)
             self.pub_state.publish(data)
             if rec is not None:
                 rec.write(I.STATE, ns, data)
-        if share > 0.0 and run.flash_table is not None and k % self.every.flash == 0:
+        if row[K.R_CONTACT] > 0.0 and run.flash_table is not None and k % self.every.flash == 0:
+            ns = I.stamp_ns(k, run.rate)
             data = self.enc_temperature.encode(ns, self.flash_ambient + run.flash_table(float(row[K.R_FC])), 0.0)
             self.pub_flash.publish(data)
             if rec is not None:

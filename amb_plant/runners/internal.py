@@ -56,7 +56,9 @@ class Internal:
             for w in self.windows.add_rows(k, rows, None if seen is None else seen[:m]):
                 x, y = (w.row[K.R_XR], w.row[K.R_YR]) if w.seen is None else w.seen
                 self.port.send_sample(w.first, float(x), float(y))
-                self.port.outputs(w.first, w.row, w.peak, w.share)
+                self.port.contact(w.first, w.row, w.peak, w.share)
+            for j in range(m):
+                self.port.outputs(k + j, rows[j])
         run.check_end()
         self.port.wait(0.0)
         run.wall = self.settings.clock() - self.started

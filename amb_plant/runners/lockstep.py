@@ -50,9 +50,10 @@ class Lockstep:
 
     def _end_tick(self, k: int, row, command: tuple[float, float]) -> None:
         self.run.end_tick(row, command)
+        self.port.outputs(k, row)
         w = self.windows.add(k, row)
         if w is not None:
-            self.port.outputs(w.first, w.row, w.peak, w.share)
+            self.port.contact(w.first, w.row, w.peak, w.share)
 
     def _await(self, k: int) -> tuple[float, float] | None:
         """The command answering sample k, or the timeout policy's (None: the run stops or is stopped).

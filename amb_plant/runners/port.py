@@ -24,9 +24,12 @@ class Port(Protocol):
     def send_sample(self, k: int, x: float, y: float) -> None:
         """Publish sample k: the sensor reading x, y [m] (and /clock when due)."""
 
-    def outputs(self, k: int, row: np.ndarray, peak: float, share: float) -> None:
-        """Publish tick k's outputs: amb/contact (f_c of ``row``, ``peak`` [N], contact ``share``), and
-        amb/state and amb/flash_temperature when due. ``row``: kernel.REC_COLUMNS."""
+    def outputs(self, k: int, row: np.ndarray) -> None:
+        """Tick k is done (``row``: its record, kernel.REC_COLUMNS): amb/state and amb/flash_temperature
+        when due (the port's decimation)."""
+
+    def contact(self, k: int, row: np.ndarray, peak: float, share: float) -> None:
+        """amb/contact of the window starting at tick k: f_c of ``row``, ``peak`` [N], contact ``share``."""
 
     def serve(self) -> None:
         """Slack work, a few microseconds: one service or subscription polled, the bag flushed."""

@@ -68,7 +68,8 @@ class Realtime:
         age = p.age(k)
         run.timing.tick(lateness, age)
         run.end_tick(row, command)
+        port.outputs(k, row)
         w = self.windows.add(k, row)
         if w is not None:
-            port.outputs(w.first, w.row, w.peak, w.share)
+            port.contact(w.first, w.row, w.peak, w.share)
         run.wall = clock() - self.started

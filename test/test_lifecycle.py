@@ -1,0 +1,65 @@
+"""The plant as a lifecycle node, and a realtime recording with its decimations, over real DDS."""
+
+import json
+
+from lifecycle_msgs.msg import Transition
+from lifecycle_msgs.srv import ChangeState, GetState
+from std_srvs.srv import SetBool, Trigger
+
+from amb_plant.bag import BagReader
+from rostest import read_json, wait_exit
+
+QUIET = {"rotor.eccentricity": 0.0, "initial.x_r": 0.0, "initial.speed": 0.0}
+
+
+def test_lifecycle_transitions_drive_the_run(procs, client, tmp_path):
+    """unconfigured -> configure (plant built, inactive: nothing ticks) -> activate (ticks) -> deactivate
+    (= ~/pause true) -> ~/pause false (= activate) -> deactivate -> cleanup (summary written)."""
+    summary = tmp_path / "summary.json"
+    procs.node("plant", {**QUIET, "mode": "internal", "sim.duration": 1000.0, "autostart": False,
+                         "summary_path": str(summary)})
+
+    def state() -> str:
+        return client.call(GetState, "/plant/get_state").current_state.label
+
+    def change(transition: int) -> bool:
+        return client.call(ChangeState, "/plant/change_state",
+                           ChangeState.Request(transition=Transition(id=transition))).success
+
+    def tick() -> int:
+        return json.loads(client.call(Trigger, "/plant/contact_state").message)["tick"]
+
+    assert state() == "unconfigured"
+    refused = client.call(Trigger, "/plant/contact_state")
+    assert not refused.success and "unconfigured" in refused.message
+    assert change(Transition.TRANSITION_CONFIGURE) and state() == "inactive"
+    assert tick() == 0 and tick() == 0
+    assert change(Transition.TRANSITION_ACTIVATE) and state() == "active"
+    client.spin_until(lambda: tick() > 1000, 30.0, "ticks while active")
+    assert change(Transition.TRANSITION_DEACTIVATE) and state() == "inactive"
+    held = tick()
+    assert tick() == held
+    assert client.call(SetBool, "/plant/pause", SetBool.Request(data=False)).success and state() == "active"
+    client.spin_until(lambda: tick() > held, 30.0, "ticks again after ~/pause false")
+    assert client.call(SetBool, "/plant/pause", SetBool.Request(data=True)).success and state() == "inactive"
+    assert not summary.exists()
+    assert change(Transition.TRANSITION_CLEANUP) and state() == "unconfigured"
+    s = read_json(summary)
+    assert s["end"] == "cleaned up" and s["ticks"] >= held
+
+
+def test_realtime_recording_honours_the_decimations(procs, tmp_path):
+    """Realtime, no controller: every sample is recorded, /clock, amb/state and amb/contact at the
+    decimations asked for, through the writer process, and nothing is dropped."""
+    summary, bag = tmp_path / "summary.json", tmp_path / "bag"
+    plant = procs.node("plant", {**QUIET, "mode": "realtime", "wait_for_controller": False, "sim.duration": 0.5,
+                                 "sim.window": 0.1, "exit_at_end": True, "summary_path": str(summary),
+                                 "bag": str(bag), "clock_decimation": 20, "state_decimation": 5,
+                                 "contact_decimation": 4})
+    assert wait_exit(plant, 60.0) == 0
+    s = read_json(summary)
+    assert s["ticks"] == 5000 and s["bag_dropped_messages"] == 0 and s["end"] == "completed"
+    with BagReader(bag) as reader:
+        counts = {name: t.msgcount for name, t in reader.topics.items()}
+    assert counts["/amb/sensor"] == 5000 and counts["/clock"] == 250
+    assert counts["/amb/state"] == 1000 and counts["/amb/contact"] == 1250
