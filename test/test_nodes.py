@@ -174,25 +174,37 @@ def test_realtime_mode_reports_lateness_and_command_age(procs, tmp_path):
 
 
 def test_sensor_noise_and_quantisation(procs, client):
-    """The sensor adds N(0, sigma) noise, then rounds to the quantum; the true state is untouched."""
+    """The sensor adds the offset and N(0, sigma) noise, then rounds to the quantum; the law (interpreted:
+    the sensor is not ideal) sees that reading, so its integral action drives the reading to 0 and the
+    true displacement to -offset. Checked on pairs of amb/sensor and amb/state of the same tick."""
     import numpy as np
     from sensor_msgs.msg import JointState
 
     from amb_plant.nodes.runtime import RELIABLE
 
-    sigma, q = 2e-6, 1e-7
+    sigma, q, offset = 2e-6, 1e-7, 5e-6
     procs.node("plant", {**QUIET, "mode": "internal", "sim.duration": 1000.0, "sensor.noise": sigma,
-                         "sensor.quantum": q, "sensor.offset_x": 5e-6})
-    xs, truth = [], []
-    client.node.create_subscription(JointState, "amb/sensor", lambda m: xs.append(m.position[0]), RELIABLE)
-    client.node.create_subscription(JointState, "amb/state", lambda m: truth.append(m.position[0]), RELIABLE)
-    client.spin_until(lambda: len(xs) >= 3000 and len(truth) >= 100, 60.0, "3000 sensor messages")
-    x = np.array(xs)
+                         "sensor.quantum": q, "sensor.offset_x": offset})
+    seen, truth = {}, {}
+
+    def keep(into):
+        return lambda m: into.__setitem__(stamp_ns_of(m), m.position[0])
+
+    client.node.create_subscription(JointState, "amb/sensor", keep(seen), RELIABLE)
+    client.node.create_subscription(JointState, "amb/state", keep(truth), RELIABLE)
+    client.spin_until(lambda: len(seen) >= 20000 and len(truth) >= 20000, 120.0, "20000 sensor messages")
+    both = sorted(set(seen) & set(truth))[-5000:]          # after the integrator has settled (1.5 s in)
+    x = np.array([seen[k] for k in both])
+    true_x = np.array([truth[k] for k in both])
     assert np.allclose(x / q, np.round(x / q), atol=1e-6)
-    assert np.std(x) == pytest.approx(sigma, rel=0.1)
-    assert np.mean(x) == pytest.approx(5e-6, abs=4 * sigma / np.sqrt(len(x)) + q)
-    # internal mode's compiled PID reads the true displacement: noise is on amb/sensor only, the rotor stays put
-    assert np.all(np.array(truth) == 0.0)
+    noise = x - true_x - offset
+    assert np.std(noise) == pytest.approx(math.hypot(sigma, q / math.sqrt(12)), rel=0.05)
+    assert abs(np.mean(noise)) < 4 * sigma / math.sqrt(len(noise)) + q / 2
+    assert np.mean(true_x) == pytest.approx(-offset, rel=0.1)
+
+
+def stamp_ns_of(msg) -> int:
+    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
 
 
 def test_harmonic_compensation_switched_on_at_run_time(procs, client):
