@@ -58,6 +58,7 @@ import struct
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from pathlib import Path
 
@@ -76,6 +77,7 @@ LABELS = {"bare": "bare loop alone", "pair": "bare pair, best effort depth 1",
 KEYS = ("ticks_per_s", "lateness_p50_s", "lateness_p99_s", "lateness_max_s", "late_share", "answered_share",
         "command_age_p50_ticks", "command_age_p99_ticks")
 MATCH_TIMEOUT_S = 30.0
+PIN = True   # the bare loop pinned as the project's loop is (--no-pin: neither is)
 
 
 def qos(kind: str):
@@ -144,12 +146,25 @@ def bare_loop(seconds: float, controller: str | None = None) -> dict:
     from sensor_msgs.msg import JointState
 
     proc = None
+    cpus = sorted(os.sched_getaffinity(0))
+    loop_cpu = cpus[-1] if PIN and len(cpus) > 1 else None
+    others = set(cpus) - {loop_cpu}
     if controller:
-        proc = subprocess.Popen([sys.executable, __file__, "--bare-controller", controller], env=os.environ)
+        proc = subprocess.Popen([sys.executable, __file__, "--bare-controller", controller], env=os.environ,
+                                preexec_fn=None if loop_cpu is None else lambda: os.sched_setaffinity(0, others))
     ctx = rclpy.Context()
     rclpy.init(context=ctx, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
     try:
         node = rclpy.create_node("bench_bare_loop", context=ctx)
+        if loop_cpu is not None:     # as the project pins its loop (amb experiment in realtime): the loop on
+            me = threading.get_native_id()     # one CPU, this process's other threads and the controller elsewhere
+            for task in os.listdir("/proc/self/task"):
+                if int(task) != me:
+                    try:
+                        os.sched_setaffinity(int(task), others)
+                    except OSError:
+                        pass
+            os.sched_setaffinity(0, {loop_cpu})
         pub = node.create_publisher(JointState, SENSOR_TOPIC, qos("sensor"))
         sub = node.create_subscription(Vector3Stamped, COMMAND_TOPIC, lambda _: None, qos("command"))
         if proc is not None:
@@ -205,6 +220,8 @@ def bare_loop(seconds: float, controller: str | None = None) -> dict:
         ctx.try_shutdown()
         if proc is not None:
             stop(proc)
+        if loop_cpu is not None:
+            os.sched_setaffinity(0, set(cpus))
 
 
 def stop(proc: subprocess.Popen) -> None:
@@ -276,7 +293,7 @@ def plant_alone(seconds: float) -> dict:
         path, err = Path(tmp) / "summary.json", Path(tmp) / "stderr.txt"
         cmd = [sys.executable, "-m", "amb_plant.nodes.plant_node", "--ros-args", "-p", "mode:=realtime",
                "-p", "wait_for_controller:=false", "-p", "exit_at_end:=true", "-p", f"summary_path:={path}",
-               "-p", f"sim.duration:={seconds}", "-p", f"cpu:={loop_cpu()}"]
+               "-p", f"sim.duration:={seconds}", "-p", f"cpu:={loop_cpu() if PIN else -1}"]
         with open(err, "w") as stderr:
             proc = subprocess.Popen(cmd, env=os.environ, stdout=subprocess.DEVNULL, stderr=stderr)
             try:
@@ -298,7 +315,7 @@ def experiment(seconds: float) -> dict:
     from amb_plant.nodes.experiment import run_experiment
 
     cfg = Config.load(None, [f"sim.duration={seconds}", f"sim.window={min(0.1, seconds)}"])
-    return check_summary(run_experiment(cfg, "realtime"))
+    return check_summary(run_experiment(cfg, "realtime", plant_params=None if PIN else {"cpu": -1}))
 
 
 def fmt(value, scale: float = 1.0, digits: int = 0) -> str:
@@ -343,6 +360,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=10.0, help="wall seconds (= logical seconds) per case")
     ap.add_argument("--cases", default=",".join(CASES), help=f"comma-separated subset of {','.join(CASES)}")
+    ap.add_argument("--no-pin", action="store_true", help="pin neither the bare loop nor the project's plant loop "
+                    "to a CPU of its own (by default both are, as amb experiment does in realtime)")
     ap.add_argument("--bare-controller", choices=("best-effort", "reliable"), help=argparse.SUPPRESS)
     args = ap.parse_args()
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
@@ -350,6 +369,8 @@ def main() -> None:
     if args.bare_controller:
         bare_controller(args.bare_controller)
         return
+    global PIN
+    PIN = not args.no_pin
     cases = [c.strip() for c in args.cases.split(",") if c.strip()]
     unknown = sorted(set(cases) - set(CASES))
     if unknown:
