@@ -63,6 +63,7 @@ class ControllerNode(Node):
         self.last_ns = -1
         self.updates_seen = 0
         self.counts = {"samples": 0, "rejected_samples": 0, "resets": 0, "repeats": 0, "retunes": 0}
+        self.last_report = (time.perf_counter(), 0)
 
     def _on_parameters(self, names: set) -> None:
         cfg = self.params.config
@@ -160,9 +161,13 @@ class ControllerNode(Node):
         return response
 
     def publish_diagnostics(self) -> None:
+        """Counts, the law, and ``answers_per_s``: samples answered per wall second since the last report."""
         h = getattr(self.law, "harmonic", None)
         law = self.params.config["controller.law"]
-        values = {**self.counts, "law": law}
+        now, answered = time.perf_counter(), self.counts["samples"] + self.counts["repeats"]
+        t0, n0 = self.last_report
+        self.last_report = (now, answered)
+        values = {**self.counts, "answers_per_s": (answered - n0) / (now - t0), "law": law}
         if h is not None:
             values.update({"harmonic": h.enabled, "harmonic_u_V": abs(h.u), "synchronous_amplitude_m": abs(h.estimate)})
         self.diagnostics.publish("OK", law + (" + harmonic" if h is not None and h.enabled else ""), values)

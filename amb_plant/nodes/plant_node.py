@@ -16,12 +16,9 @@ publisher on amb/command or a second plant on amb/sensor is warned about, counte
 
 from __future__ import annotations
 
-import contextlib
 import gc
 import json
-import os
 import sys
-import threading
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -29,83 +26,29 @@ from geometry_msgs.msg import Vector3Stamped
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.serialization import serialize_message
 from std_msgs.msg import String
-from std_srvs.srv import SetBool, Trigger
 
 from amb_controller import laws
 
 from .. import interface as I
-from ..bag import BagError, bag_topic
+from ..bag import bag_topic
 from ..cdr import CdrError, decode_vector3_stamped
-from ..commands import POLICIES
+from ..health import health
 from ..jsonio import dumps
-from ..params import ParameterError
 from ..plant_run import PlantRun
-from ..preflight import check as preflight
-from ..runners import MODES, Settings, build
+from ..runners import Settings, build
 from ..simulator import controller_label
 from ..timing import Thresholds, assess
-from .parameters import NodeParam, NodeParameters
+from .parameters import NodeParameters
+from .plant_params import OWN, REALTIME_DECIMATION
+from .plant_services import PlantServices
 from .poller import Poller
 from .recorder import Recorder
 from .ros_port import Decimation, RosPort
-from .runtime import LATCHED, Diagnostics, run_node, running
+from .runtime import LATCHED, Diagnostics, run_node, running, schedule
 
-OWN = (
-    NodeParam("mode", "lockstep", "", "sync mode, read at start", choices=MODES, read_only=True),
-    NodeParam("autostart", True, "", "configure and activate at start (false: wait for lifecycle transitions)",
-              read_only=True),
-    NodeParam("wait_for_controller", True, "", "lockstep and realtime: start ticking once a controller reads "
-              "amb/sensor and writes amb/command (false: at once)"),
-    NodeParam("command_timeout", 1.0, "s", "lockstep: wall time to wait for the command answering a sample; "
-              "realtime: wall time without a valid command after which the controller counts as lost",
-              lo=1e-4, hi=3600.0),
-    NodeParam("timeout_policy", "hold", "", "command missing: hold the last one, zero (AMB off: the "
-              "rotor drops) or stop the run", choices=POLICIES),
-    NodeParam("clock_decimation", 0, "ticks", "publish /clock every N ticks (0: 1, in realtime 10)", lo=0, hi=10**6),
-    NodeParam("state_decimation", 0, "ticks", "publish amb/state every N ticks (0: 1, in realtime 10)", lo=0,
-              hi=10**6),
-    NodeParam("contact_decimation", 0, "ticks", "lockstep and realtime: amb/contact once per N ticks, with the "
-              "window's peak force and mean share (0: 1, in realtime 10)", lo=0, hi=10**6),
-    NodeParam("publish_decimation", 1, "ticks", "internal mode: publish amb/sensor and amb/contact every N ticks",
-              lo=1, hi=10**6),
-    NodeParam("flash_decimation", 100, "ticks", "publish amb/flash_temperature every N ticks in contact",
-              lo=1, hi=10**6),
-    NodeParam("flash_ambient", 20.0, "degC", "ambient temperature under the flash rise", lo=-273.15, hi=1e4),
-    NodeParam("start_paused", False, "", "start paused: configured and inactive (resume with ~/pause false)"),
-    NodeParam("exit_at_end", False, "", "exit after sim.duration instead of staying up, finished"),
-    NodeParam("summary_path", "", "", "write the run's JSON summary here at the end (empty = do not)"),
-    NodeParam("diagnostics_period", 1.0, "s", "wall time between /diagnostics messages", lo=0.01, hi=3600.0),
-    NodeParam("late_share_warn", 0.01, "", "realtime: /diagnostics WARN above this share of late ticks",
-              lo=0.0, hi=1.0),
-    NodeParam("command_age_warn", 10.0, "ticks", "realtime: /diagnostics WARN above this command age (p99)",
-              lo=0.0, hi=1e9),
-    NodeParam("cpu", -1, "", "realtime: pin the loop's thread to this CPU (-1: do not)", lo=-1, hi=4095),
-    NodeParam("fifo_priority", 0, "", "realtime: run the loop SCHED_FIFO at this priority if the OS permits "
-              "(0: do not)", lo=0, hi=99),
-    NodeParam("bag", "", "", "record every plant and controller topic to this rosbag2 directory (empty = do not); "
-              "after ~/reset the next run goes to <bag>_1, <bag>_2, ...", read_only=True),
-    NodeParam("bag_storage", "mcap", "", "rosbag2 storage of the recording", choices=("mcap", "sqlite3"),
-              read_only=True),
-    NodeParam("bag_force", False, "", "overwrite an existing bag", read_only=True),
-)
 NOTE_EVERY = 5.0      # s between "waiting for a controller" log lines
 IDLE_WAIT = 0.05      # s: longest blocking wait while not ticking
-REALTIME_DECIMATION = 10   # /clock, amb/state, amb/contact every this many ticks in realtime by default
 SUCCESS, FAILURE = TransitionCallbackReturn.SUCCESS, TransitionCallbackReturn.FAILURE
-
-
-def pin_loop(cpu: int) -> str:
-    """The calling thread (the loop) on ``cpu`` alone; the process's other threads (DDS, logging) on the
-    other CPUs, so that they do not preempt the loop. Returns what was done."""
-    others = os.sched_getaffinity(0) - {cpu}
-    me = threading.get_native_id()
-    if others:
-        for task in os.listdir("/proc/self/task"):
-            if int(task) != me:
-                with contextlib.suppress(OSError):     # a thread may have ended meanwhile
-                    os.sched_setaffinity(int(task), others)
-    os.sched_setaffinity(0, {cpu})
-    return f"loop on CPU {cpu}, other threads on {sorted(others)}"
 
 
 class PlantNode(LifecycleNode):
@@ -119,10 +62,7 @@ class PlantNode(LifecycleNode):
         self.mode = v["mode"]
         self.port = RosPort(self, self.mode)
         self.pub_config = self.create_publisher(String, I.CONFIG, LATCHED)
-        self.create_service(Trigger, "~/" + I.INJECT_SHOCK, self._srv_shock)
-        self.create_service(Trigger, "~/" + I.CONTACT_STATE, self._srv_contact)
-        self.create_service(Trigger, "~/" + I.RESET, self._srv_reset)
-        self.create_service(SetBool, "~/" + I.PAUSE, self._srv_pause)
+        self.services_ = PlantServices(self)
         if v["bag"]:     # controller topics and /diagnostics reach the bag through subscriptions, as raw CDR
             for msg_type, topic in ((Vector3Stamped, I.SYNCHRONOUS), (Vector3Stamped, I.HARMONIC),
                                     (DiagnosticArray, I.DIAGNOSTICS)):
@@ -215,31 +155,15 @@ class PlantNode(LifecycleNode):
 
     def _open_bag(self) -> None:
         v = self.params.values
-        if not v["bag"]:
-            return
-        path = v["bag"] if self.runs == 0 else f"{v['bag']}_{self.runs}"
-        self.runs += 1
-        try:
-            self.recorder = Recorder(path, v["bag_storage"], v["bag_force"], realtime=self.mode == "realtime")
-        except BagError as exc:
-            if self.runs == 1:
-                raise                # at start: the node stops with the reason
-            self.get_logger().error(f"not recording this run: {exc}")   # after ~/reset: the plant runs on
-            return
-        self.port.recorder = self.recorder
-        self.get_logger().info(f"recording to {path} ({v['bag_storage']})")
+        if v["bag"]:
+            self.recorder = Recorder.for_run(v["bag"], self.runs, v["bag_storage"], v["bag_force"],
+                                             self.mode == "realtime", self.get_logger())
+            self.port.recorder = self.recorder
+            self.runs += 1
 
     def _close_bag(self) -> None:
-        """Close the bag, reporting (not raising) a failure to finish it: what was written stays readable
-        as far as the storage allows (``amb bag reindex`` repairs a bag that could not be closed)."""
-        rec, self.recorder = self.recorder, None
-        self.port.recorder = None
-        try:
-            rec.close()
-            self.get_logger().info(f"bag {rec.path} closed")
-        except BagError as exc:
-            self.failed = self.failed or str(exc)
-            self.get_logger().error(f"{exc}: run `amb bag reindex {rec.path}`")
+        rec, self.recorder, self.port.recorder = self.recorder, None, None
+        self.failed = self.failed or rec.close_reporting(self.get_logger())
 
     def _apply_settings(self) -> None:
         """Node parameters into the runner's settings and the port's decimation (0: the mode's default)."""
@@ -280,7 +204,7 @@ class PlantNode(LifecycleNode):
         """Tick while active; otherwise wait on the node's entities. The interference check and /diagnostics
         are due every diagnostics_period, one after the other on separate iterations (each costs about
         100-500 us: two of them in one slack would make more ticks late)."""
-        self._check_interference()
+        self.port.check_interference(self.interference)
         self.publish_diagnostics()
         next_check = next_diag = time.perf_counter() + self.params.values["diagnostics_period"]
         while running():
@@ -309,7 +233,7 @@ class PlantNode(LifecycleNode):
                     self._check_controller()
             now = time.perf_counter()
             if now >= next_check:
-                self._check_interference()
+                self.port.check_interference(self.interference)
                 next_check = now + self.params.values["diagnostics_period"]
             elif now >= next_diag:
                 self.publish_diagnostics()
@@ -321,7 +245,8 @@ class PlantNode(LifecycleNode):
             return
         self.ticking = True
         if self.mode == "realtime" and not self.scheduling:
-            self.scheduling = self._schedule()
+            v = self.params.values
+            self.scheduling = schedule(v["cpu"], v["fifo_priority"], self.get_logger())
         gc.collect()
         gc.freeze()
         gc.disable()
@@ -334,25 +259,6 @@ class PlantNode(LifecycleNode):
             gc.unfreeze()
             self.runner.stop()
 
-    def _schedule(self) -> dict:
-        """CPU pinning and SCHED_FIFO for the loop's thread, as asked and as the OS permits (reported)."""
-        v, out = self.params.values, {}
-        if v["cpu"] >= 0:
-            try:
-                out["cpu"] = pin_loop(v["cpu"])
-            except OSError as exc:
-                out["cpu"] = f"not pinned to CPU {v['cpu']}: {exc.strerror}"
-        if v["fifo_priority"]:
-            try:
-                os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(v["fifo_priority"]))
-                out["scheduler"] = f"SCHED_FIFO {v['fifo_priority']}"
-            except OSError as exc:
-                out["scheduler"] = (f"SCHED_OTHER: SCHED_FIFO {v['fifo_priority']} not permitted ({exc.strerror}; "
-                                    "needs CAP_SYS_NICE or an rtprio limit, e.g. in /etc/security/limits.conf)")
-        for key, text in out.items():
-            (self.get_logger().warning if "not" in str(text) else self.get_logger().info)(f"{key}: {text}")
-        return out or {"scheduler": "SCHED_OTHER (fifo_priority 0)"}
-
     def _check_controller(self) -> None:
         """Lockstep and realtime start once a controller reads amb/sensor and writes amb/command."""
         port = self.port
@@ -364,20 +270,6 @@ class PlantNode(LifecycleNode):
             self.last_note = now
             self.get_logger().info(f"{self.mode}: waiting for a controller on {port.pub_sensor.topic_name} / "
                                    f"{port.sub_command.topic_name} ({now - self.wait_since:.0f} s)")
-
-    def _check_interference(self) -> None:
-        """Warn, count and flag a second publisher on amb/command or a second plant on amb/sensor."""
-        commands = self.count_publishers(self.port.sub_command.topic_name)
-        sensors = self.count_publishers(self.port.pub_sensor.topic_name)
-        seen = self.interference
-        if (commands > 1 and commands > seen["command_publishers_max"]) or \
-                (sensors > 1 and sensors > seen["sensor_publishers_max"]):
-            self.get_logger().warning(f"interference: {commands} publishers on {self.port.sub_command.topic_name} "
-                                      f"and {sensors} on {self.port.pub_sensor.topic_name} (expected 1 each): another "
-                                      "controller or plant on this ROS domain and namespace (or a controller "
-                                      "that died recently, until its DDS lease expires)")
-        seen["command_publishers_max"] = max(seen["command_publishers_max"], commands)
-        seen["sensor_publishers_max"] = max(seen["sensor_publishers_max"], sensors)
 
     # ---------------------------------------------------------------- received messages
     def _record(self, topic: str, data: bytes) -> None:
@@ -408,61 +300,6 @@ class PlantNode(LifecycleNode):
                        "a second answer to a sample already answered: is another controller publishing on "
                        f"{self.port.sub_command.topic_name}? The first answer stands")
                 self.get_logger().warning(f"{verdict} command #{n} for tick {k} ({vx!r}, {vy!r}): {why}")
-
-    # ---------------------------------------------------------------- services
-    def _refuse(self, response, text: str):
-        self.counts["rejected_service_calls"] += 1
-        response.success, response.message = False, text
-        return response
-
-    def _srv_shock(self, request, response):
-        cfg, run = self.params.config, self.run_
-        if run is None:
-            return self._refuse(response, "unconfigured: configure the node first (lifecycle)")
-        if cfg["shock.kind"] == "none":
-            return self._refuse(response, "shock.kind is none: set it to velocity or pulse first")
-        if run.finished:
-            return self._refuse(response, f"run finished ({run.end_reason}): call ~/reset first")
-        run.queue_shock(cfg)
-        when = ("inactive (paused): queued, applied when the run resumes" if not self.active else
-                "waiting for a controller: queued, applied at the first tick" if self.waiting else "queued")
-        response.success = True
-        response.message = f"{run.shock_text()}: {when}, at tick {run.plant.tick} (t = {run.plant.t:.6f} s)"
-        return response
-
-    def _srv_contact(self, request, response):
-        if self.run_ is None:
-            return self._refuse(response, "unconfigured: no run")
-        response.success = self.run_.plant.in_contact
-        response.message = dumps(self.run_.contact_state())
-        return response
-
-    def _srv_reset(self, request, response):
-        if self.run_ is None:
-            return self._refuse(response, "unconfigured: configure the node first (lifecycle)")
-        try:
-            preflight(self.params.config)
-        except ParameterError as exc:
-            return self._refuse(response, f"not reset: {exc}")
-        self.reset_requested = True
-        response.success = True
-        response.message = ("reset to tick 0 with the current parameters before the next tick"
-                            + ("; the run starts once a controller is connected" if self.mode != "internal" else ""))
-        return response
-
-    def _srv_pause(self, request, response):
-        """~/pause true deactivates, false activates (the lifecycle state says what runs)."""
-        run = self.run_
-        if run is None:
-            return self._refuse(response, "unconfigured: configure the node first (lifecycle)")
-        if run.finished and not request.data:
-            return self._refuse(response, f"run finished ({run.end_reason}): call ~/reset first")
-        if bool(request.data) == (not self.active):
-            response.success = True
-        else:
-            response.success = (self.trigger_deactivate() if request.data else self.trigger_activate()) == SUCCESS
-        response.message = f"{'paused' if not self.active else 'running'} at tick {run.plant.tick}"
-        return response
 
     # ---------------------------------------------------------------- reporting
     def summary(self) -> dict:
@@ -513,11 +350,11 @@ class PlantNode(LifecycleNode):
             self.diagnostics.publish("OK", "unconfigured", {"mode": self.mode})
             return
         p = run.protocol
-        level, text = "OK", ""
+        timing = ("OK", "")
         values: dict = {}
         if run.timing is not None:
             window = run.timing.window(run.wall)
-            level, text = assess(window, run.rate, self.settings.thresholds)
+            timing = assess(window, run.rate, self.settings.thresholds)
             values.update({f"window_{k}": v for k, v in window.items()})
             age = window["command_age_p50_ticks"]
             if age is not None and age > run.delay and not self.age_noted:
@@ -528,19 +365,12 @@ class PlantNode(LifecycleNode):
         dropped = self.recorder.newly_dropped() if self.recorder is not None else 0
         if dropped:
             self.get_logger().warning(f"bag writer behind: {dropped} messages dropped (bag_dropped_messages)")
-        if self.failed or run.end_reason.startswith("stopped"):
-            level, text = "ERROR", self.failed or run.end_reason
-        elif level != "ERROR" and (p.lost or dropped or self.interference["command_publishers_max"] > 1
-                                   or self.interference["sensor_publishers_max"] > 1):
-            level = "WARN"
-            text = "; ".join(t for t in (
-                f"controller lost: policy {self.settings.timeout_policy}" if p.lost else "",
-                f"bag writer behind: {dropped} messages dropped" if dropped else "",
-                "interference: more than one controller or plant on the topics"
-                if max(self.interference.values()) > 1 else "", text) if t)
-        if not text:
-            text = run.end_reason or ("paused" if not self.active else
-                                      "waiting for a controller" if self.waiting else "running")
+        state = run.end_reason or ("paused" if not self.active else
+                                   "waiting for a controller" if self.waiting else "running")
+        failed = self.failed or (run.end_reason if run.end_reason.startswith("stopped") else "")
+        level, text = health(state, failed=failed, timing=timing, dropped=dropped,
+                             lost_policy=self.settings.timeout_policy if p.lost else "",
+                             interference=max(self.interference.values()) > 1)
         sim_t = run.plant.t
         values = {"mode": self.mode, "tick": run.plant.tick, "sim_time_s": sim_t,
                   "realtime_factor": sim_t / run.wall if run.wall > 0 else 0.0,

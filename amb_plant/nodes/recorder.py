@@ -11,7 +11,7 @@ log line): a recording with dropped messages says so.
 from __future__ import annotations
 
 from .. import interface as I
-from ..bag import bag_topic
+from ..bag import BagError, bag_topic
 from ..bag_pipe import BagPipe
 
 RECORDED = (I.SENSOR, I.COMMAND, I.CONTACT, I.STATE, I.FLASH, I.CONFIG, I.CLOCK, I.SYNCHRONOUS, I.HARMONIC,
@@ -28,6 +28,32 @@ class Recorder:
                             full="drop" if realtime else "block", max_buffer=MAX_BACKLOG)
         self.path = path
         self.dropped_reported = 0
+
+    @classmethod
+    def for_run(cls, base: str, run: int, storage: str, force: bool, realtime: bool, log) -> "Recorder | None":
+        """The bag of run ``run`` (0, 1, ... after each ~/reset): ``base``, then ``base_1``, ``base_2``, ...
+        At the first run a BagError stops the node (bad input); after a reset the plant runs on unrecorded."""
+        path = base if run == 0 else f"{base}_{run}"
+        try:
+            rec = cls(path, storage, force, realtime)
+        except BagError as exc:
+            if run == 0:
+                raise
+            log.error(f"not recording this run: {exc}")
+            return None
+        log.info(f"recording to {path} ({storage})")
+        return rec
+
+    def close_reporting(self, log) -> str:
+        """Close, reporting (not raising) a failure to finish the bag; returns it ("" if none). What was
+        written stays readable as far as the storage allows (``amb bag reindex`` repairs the rest)."""
+        try:
+            self.close()
+        except BagError as exc:
+            log.error(f"{exc}: run `amb bag reindex {self.path}`")
+            return str(exc)
+        log.info(f"bag {self.path} closed")
+        return ""
 
     def write(self, key: str, t_ns: int, data: bytes) -> None:
         self.pipe.write(self.names[key], t_ns, data)

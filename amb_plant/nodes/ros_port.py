@@ -55,6 +55,20 @@ class RosPort:
         self.run = None        # the PlantRun being driven, set by the node
         self.recorder = None   # the run's Recorder, or None
 
+    def check_interference(self, seen: dict) -> None:
+        """Warn about, and count in ``seen`` (command_publishers_max, sensor_publishers_max), a second
+        publisher on amb/command or a second plant on amb/sensor."""
+        node = self.node
+        command, sensor = self.sub_command.topic_name, self.pub_sensor.topic_name
+        commands, sensors = node.count_publishers(command), node.count_publishers(sensor)
+        if (commands > 1 and commands > seen["command_publishers_max"]) or \
+                (sensors > 1 and sensors > seen["sensor_publishers_max"]):
+            node.get_logger().warning(f"interference: {commands} publishers on {command} and {sensors} on {sensor} "
+                                      "(expected 1 each): another controller or plant on this ROS domain and "
+                                      "namespace (or a controller that died recently, until its DDS lease expires)")
+        seen["command_publishers_max"] = max(seen["command_publishers_max"], commands)
+        seen["sensor_publishers_max"] = max(seen["sensor_publishers_max"], sensors)
+
     # ---------------------------------------------------------------- Port
     def drain(self) -> None:
         take, on_command = self.sub_command.handle.take_message, self.node.on_command

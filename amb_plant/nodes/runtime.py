@@ -9,6 +9,8 @@ integration), each reported in one line on stderr.
 
 from __future__ import annotations
 
+import contextlib
+import os
 import signal
 import sys
 import threading
@@ -70,6 +72,42 @@ class Diagnostics:
         status.level, status.message, status.values = LEVELS[level], message, entries
         self.msg.header.stamp = self.node.get_clock().now().to_msg()
         self.pub.publish(self.msg)
+
+
+def pin_loop(cpu: int) -> str:
+    """The calling thread (the loop) on ``cpu`` alone; the process's other threads (DDS, logging) on the
+    other CPUs, so that they do not preempt the loop. Returns what was done."""
+    others = os.sched_getaffinity(0) - {cpu}
+    me = threading.get_native_id()
+    if others:
+        for task in os.listdir("/proc/self/task"):
+            if int(task) != me:
+                with contextlib.suppress(OSError):     # a thread may have ended meanwhile
+                    os.sched_setaffinity(int(task), others)
+    os.sched_setaffinity(0, {cpu})
+    return f"loop on CPU {cpu}, other threads on {sorted(others)}"
+
+
+def schedule(cpu: int, fifo_priority: int, log) -> dict:
+    """The calling thread on ``cpu`` alone (pin_loop; -1: not pinned) and SCHED_FIFO at ``fifo_priority``
+    (0: not), as far as the OS permits; what was done is logged and returned (the summary's
+    ``scheduling``), a refusal in plain words."""
+    out: dict = {}
+    if cpu >= 0:
+        try:
+            out["cpu"] = pin_loop(cpu)
+        except OSError as exc:
+            out["cpu"] = f"not pinned to CPU {cpu}: {exc.strerror}"
+    if fifo_priority:
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(fifo_priority))
+            out["scheduler"] = f"SCHED_FIFO {fifo_priority}"
+        except OSError as exc:
+            out["scheduler"] = (f"SCHED_OTHER: SCHED_FIFO {fifo_priority} not permitted ({exc.strerror}; needs "
+                                "CAP_SYS_NICE or an rtprio limit, e.g. in /etc/security/limits.conf)")
+    for key, text in out.items():
+        (log.warning if "not" in str(text) else log.info)(f"{key}: {text}")
+    return out or {"scheduler": "SCHED_OTHER (fifo_priority 0)", "cpu": "not pinned (cpu -1)"}
 
 
 def ours(exc: BaseException) -> bool:

@@ -1,0 +1,49 @@
+"""The plant node's own parameters (beside every amb_plant.params key), declared once: the node, its
+README table and `amb experiment` read them from here."""
+
+from __future__ import annotations
+
+from ..commands import POLICIES
+from ..runners import MODES
+from .parameters import NodeParam
+
+REALTIME_DECIMATION = 10   # /clock, amb/state, amb/contact every this many ticks in realtime by default
+
+OWN = (
+    NodeParam("mode", "lockstep", "", "sync mode, read at start", choices=MODES, read_only=True),
+    NodeParam("autostart", True, "", "configure and activate at start (false: wait for lifecycle transitions)",
+              read_only=True),
+    NodeParam("wait_for_controller", True, "", "lockstep and realtime: start ticking once a controller reads "
+              "amb/sensor and writes amb/command (false: at once)"),
+    NodeParam("command_timeout", 1.0, "s", "lockstep: wall time to wait for the command answering a sample; "
+              "realtime: wall time without a valid command after which the controller counts as lost",
+              lo=1e-4, hi=3600.0),
+    NodeParam("timeout_policy", "hold", "", "command missing: hold the last one, zero (AMB off: the "
+              "rotor drops) or stop the run", choices=POLICIES),
+    NodeParam("clock_decimation", 0, "ticks", "publish /clock every N ticks (0: 1, in realtime 10)", lo=0, hi=10**6),
+    NodeParam("state_decimation", 0, "ticks", "publish amb/state every N ticks (0: 1, in realtime 10)", lo=0,
+              hi=10**6),
+    NodeParam("contact_decimation", 0, "ticks", "lockstep and realtime: amb/contact once per N ticks, with the "
+              "window's peak force and mean share (0: 1, in realtime 10)", lo=0, hi=10**6),
+    NodeParam("publish_decimation", 1, "ticks", "internal mode: publish amb/sensor and amb/contact every N ticks",
+              lo=1, hi=10**6),
+    NodeParam("flash_decimation", 100, "ticks", "publish amb/flash_temperature every N ticks in contact",
+              lo=1, hi=10**6),
+    NodeParam("flash_ambient", 20.0, "degC", "ambient temperature under the flash rise", lo=-273.15, hi=1e4),
+    NodeParam("start_paused", False, "", "start paused: configured and inactive (resume with ~/pause false)"),
+    NodeParam("exit_at_end", False, "", "exit after sim.duration instead of staying up, finished"),
+    NodeParam("summary_path", "", "", "write the run's JSON summary here at the end (empty = do not)"),
+    NodeParam("diagnostics_period", 1.0, "s", "wall time between /diagnostics messages", lo=0.01, hi=3600.0),
+    NodeParam("late_share_warn", 0.01, "", "realtime: /diagnostics WARN above this share of late ticks",
+              lo=0.0, hi=1.0),
+    NodeParam("command_age_warn", 10.0, "ticks", "realtime: /diagnostics WARN above this command age (p99)",
+              lo=0.0, hi=1e9),
+    NodeParam("cpu", -1, "", "realtime: pin the loop's thread to this CPU (-1: do not)", lo=-1, hi=4095),
+    NodeParam("fifo_priority", 0, "", "realtime: run the loop SCHED_FIFO at this priority if the OS permits "
+              "(0: do not)", lo=0, hi=99),
+    NodeParam("bag", "", "", "record every plant and controller topic to this rosbag2 directory (empty = do not); "
+              "after ~/reset the next run goes to <bag>_1, <bag>_2, ...", read_only=True),
+    NodeParam("bag_storage", "mcap", "", "rosbag2 storage of the recording", choices=("mcap", "sqlite3"),
+              read_only=True),
+    NodeParam("bag_force", False, "", "overwrite an existing bag", read_only=True),
+)

@@ -1,0 +1,43 @@
+"""The realtime plant over real DDS: its /diagnostics levels and its log, in situations whose outcome
+does not depend on the machine's timing (timing figures are bench/bench_realtime.py's business)."""
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+
+from rostest import log_of, read_json, wait_exit
+
+QUIET = {"rotor.eccentricity": 0.0, "initial.x_r": 0.0, "initial.speed": 0.0}
+
+
+def plant_levels(client, seconds: float = 60.0, until=None) -> list[tuple[int, str]]:
+    """(level, message) of the plant's /diagnostics, until ``until(levels)`` holds."""
+    seen = []
+
+    def on_diag(msg):
+        seen.extend((s.level, s.message) for s in msg.status if s.name.endswith(": plant"))
+
+    client.node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 10)
+    client.spin_until(lambda: until(seen), seconds, "the diagnostics level")
+    return seen
+
+
+def test_a_tick_slower_than_the_period_is_an_error(procs, client):
+    """Two thousand substeps per tick (about 1 ms of work for a 100 us period): the loop cannot keep up."""
+    procs.node("plant", {**QUIET, "mode": "realtime", "wait_for_controller": False, "sim.duration": 100.0,
+                         "sim.substeps": 2000, "diagnostics_period": 0.2})
+    seen = plant_levels(client, until=lambda s: any(level == DiagnosticStatus.ERROR for level, _ in s))
+    assert any("cannot keep up" in text for level, text in seen if level == DiagnosticStatus.ERROR)
+
+
+def test_command_age_beyond_the_limit_warns_and_the_designed_delay_is_noted_once(procs, client, tmp_path):
+    """controller.delay_samples = 0: no realtime answer can be that fresh (age >= 1 tick), so the log says
+    once that the loop is not the designed one; with command_age_warn 0 the diagnostics go WARN."""
+    summary = tmp_path / "summary.json"
+    plant = procs.node("plant", {**QUIET, "mode": "realtime", "sim.duration": 3.0, "sim.window": 0.1,
+                                 "controller.delay_samples": 0, "command_age_warn": 0.0, "diagnostics_period": 0.2,
+                                 "exit_at_end": True, "summary_path": str(summary)})
+    procs.node("controller", {**QUIET, "mode": "realtime", "controller.delay_samples": 0})
+    seen = plant_levels(client, until=lambda s: any(level == DiagnosticStatus.WARN for level, _ in s))
+    assert any("command age p99" in text for level, text in seen if level == DiagnosticStatus.WARN)
+    assert wait_exit(plant, 60.0) == 0
+    assert read_json(summary)["command_age_p50_ticks"] >= 1.0
+    assert log_of(plant).count("exceeds the controller's designed delay of 0") == 1
