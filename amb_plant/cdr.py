@@ -168,6 +168,41 @@ class TemperatureEncoder:
             raise _failed("Temperature", exc) from None
 
 
+def _cdr_string(text: str) -> bytes:
+    """A CDR string starting 4-aligned (length with the NUL, bytes, NUL), padded to 4 for what follows."""
+    data = text.encode() + b"\x00"
+    return struct.pack("<I", len(data)) + data + bytes(-len(data) % 4)
+
+
+class DiagnosticsEncoder:
+    """diagnostic_msgs/DiagnosticArray holding one DiagnosticStatus with a fixed ``name`` and
+    ``hardware_id`` (header.frame_id empty); level, message and the key/value strings per call. Keys
+    are encoded once: a status of 40 values encodes in tens of microseconds, several times faster than
+    building the message objects for ``serialize_message``."""
+
+    def __init__(self, name: str, hardware_id: str):
+        self._name_hw = (_cdr_string(name), _cdr_string(hardware_id))
+        self._keys: dict[str, bytes] = {}
+
+    def encode(self, stamp_ns: int, level: int, message: str, values: dict[str, str]) -> bytes:
+        """The array stamped ``stamp_ns`` [ns]: level (DiagnosticStatus.OK = 0, WARN 1, ERROR 2, STALE 3)."""
+        sec, nsec = divmod(stamp_ns, NS)
+        keys = self._keys
+        try:
+            parts = [ENCAPSULATION, struct.pack("<iIIB3xI", sec, nsec, 1, 0, 1), struct.pack("<B3x", level),
+                     self._name_hw[0], _cdr_string(message), self._name_hw[1], struct.pack("<I", len(values))]
+            for key, value in values.items():
+                k = keys.get(key)
+                if k is None:
+                    k = keys[key] = _cdr_string(key)
+                parts += (k, _cdr_string(value))
+        except (struct.error, AttributeError, UnicodeError) as exc:
+            raise _failed("DiagnosticArray", exc) from None
+        out = b"".join(parts)
+        last = parts[-1]       # the message ends at the last string's NUL: no padding after it
+        return out[:len(out) - (len(last) - 4 - struct.unpack_from("<I", last)[0])]
+
+
 # ---------------------------------------------------------------------------------------------------
 # decoding
 

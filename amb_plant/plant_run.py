@@ -56,7 +56,7 @@ class PlantRun:
         self.kick_tick, self.kick = schedule_shock(cfg, self.plant)
         self.protocol = CommandProtocol(cfg["amb.bias_voltage"], lockstep=mode == "lockstep", policy=policy)
         self.sensor = SensorModel.from_config(cfg)
-        self.timing = TickTiming(self.rate) if mode == "realtime" else None
+        self.timing = TickTiming(self.rate, delay=self.delay) if mode == "realtime" else None
         self.flash_table = flash_table(cfg)
         self.pending = (0.0, 0.0)       # delay 1: the command answering the previous sample
         self.queued_shock: Config | None = None

@@ -10,7 +10,8 @@ window into a /diagnostics level against documented thresholds:
 - ERROR: the loop cannot keep up: over the window it ran fewer than ``KEEP_UP`` x rate ticks per
   second of wall time, so its lateness grows without bound;
 - WARN: more than ``Thresholds.late_share`` of the window's ticks started over one period late, or
-  the command age's p99 exceeds ``Thresholds.command_age_ticks``;
+  the command age's p99 exceeds ``Thresholds.command_age_ticks`` (more than 1 % of the window's
+  commands are older: TickTiming counts them against its ``age_limit``);
 - OK otherwise.
 """
 
@@ -23,8 +24,7 @@ import numpy as np
 
 CAPACITY = 2**20   # ticks kept (105 s at 10 kHz): summary statistics are over the last this many ticks
 KEEP_UP = 0.9      # a window below this share of the nominal tick rate means the loop cannot keep up
-WINDOW_SAMPLES = 200    # ticks a diagnostics window's lateness quantiles are taken over
-AGE_BINS = 1024         # command ages counted one by one per window; older ones in the last bin
+OLD_SHARE = 0.01   # more than this share of a window's commands above the age limit: its p99 is above it
 KEYS = ("lateness_p50_s", "lateness_p99_s", "lateness_max_s", "late_share", "command_age_p50_ticks",
         "command_age_p99_ticks")
 
@@ -38,13 +38,17 @@ class Thresholds:
 
 
 class TickTiming:
-    """Per-tick lateness [s] and applied command age [ticks] of the last ``capacity`` ticks, and running
-    counts of the current diagnostics window (late ticks, largest lateness, an age histogram), so that a
-    window's report costs tens of microseconds between two ticks."""
+    """Per-tick lateness [s] and applied command age [ticks] of the last ``capacity`` ticks, and counters
+    of the current diagnostics window: late ticks, the largest lateness and command age, and the ticks
+    whose command was older than ``age_limit`` [ticks] (/diagnostics WARN) or than ``delay`` [ticks]
+    (the controller's designed delay). Counters, not quantiles, because a window's report must fit
+    between two ticks: here, with the caches cold after 10 000 ticks of busy-waiting, one numpy call
+    costs about 100 us, the period of a tick."""
 
-    def __init__(self, rate_hz: float, capacity: int = CAPACITY):
+    def __init__(self, rate_hz: float, capacity: int = CAPACITY, age_limit: float = 10.0, delay: int = 1):
         self.rate = rate_hz
         self.period = 1.0 / rate_hz
+        self.age_limit, self.delay = age_limit, delay
         self.lateness = np.full(capacity, np.nan)
         self.age = np.full(capacity, np.nan)
         self.count = 0            # ticks timed since the run started
@@ -52,9 +56,9 @@ class TickTiming:
         self._new_window()
 
     def _new_window(self) -> None:
-        self._late = 0
+        self._late = self._old = self._beyond = self._aged = 0
         self._max = 0.0
-        self._ages = np.zeros(AGE_BINS, np.int64)
+        self._max_age = 0
 
     def tick(self, lateness: float, age: int | None) -> None:
         """Record one tick: its lateness [s] and the age of the command it applied [ticks] (None: none)."""
@@ -67,9 +71,15 @@ class TickTiming:
             self._max = lateness
         if age is None:
             self.age[i] = math.nan
-        else:
-            self.age[i] = age
-            self._ages[age if age < AGE_BINS else AGE_BINS - 1] += 1
+            return
+        self.age[i] = age
+        self._aged += 1
+        if age > self._max_age:
+            self._max_age = age
+        if age > self.delay:
+            self._beyond += 1
+            if age > self.age_limit:
+                self._old += 1
 
     def _last(self, m: int) -> tuple[np.ndarray, np.ndarray]:
         """The last m ticks' lateness and age (two slices of the ring)."""
@@ -94,24 +104,19 @@ class TickTiming:
         return out
 
     def window(self, wall: float) -> dict:
-        """The ticks since the previous call: late share, largest lateness and command age quantiles (from
-        the window's counts, exact up to AGE_BINS - 1 ticks), lateness quantiles over WINDOW_SAMPLES
-        evenly spaced ticks, and their rate ``ticks_per_s`` over the wall time [s] elapsed between the
-        calls (``wall`` is the run's wall clock now)."""
+        """The ticks since the previous call (``ticks``) and their rate ``ticks_per_s`` over the wall time
+        [s] elapsed between the calls (``wall``: the run's wall clock now); ``late_share``,
+        ``lateness_max_s``, ``command_age_max_ticks``, and the shares of the ticks that applied a command
+        older than age_limit (``old_command_share``) or than the designed delay (``beyond_delay_share``);
+        None where there were no ticks or no commands."""
         count0, wall0 = self._window_start
         self._window_start = (self.count, wall)
-        m = self.count - count0
-        out: dict = dict.fromkeys(KEYS)
-        if m:
-            late, _ = self._last(m)
-            p50, p99 = _quantiles(late[::max(1, len(late) // WINDOW_SAMPLES)])
-            out.update(lateness_p50_s=p50, lateness_p99_s=p99, lateness_max_s=self._max, late_share=self._late / m)
-            cum = np.cumsum(self._ages)
-            if cum[-1]:
-                p50, p99 = np.searchsorted(cum, (0.5 * cum[-1], 0.99 * cum[-1]))
-                out.update(command_age_p50_ticks=float(p50), command_age_p99_ticks=float(p99))
-        out["ticks"] = m
-        out["ticks_per_s"] = m / (wall - wall0) if wall > wall0 else None
+        m, aged = self.count - count0, self._aged
+        out = {"ticks": m, "ticks_per_s": m / (wall - wall0) if wall > wall0 else None,
+               "late_share": self._late / m if m else None, "lateness_max_s": self._max if m else None,
+               "command_age_max_ticks": self._max_age if aged else None,
+               "old_command_share": self._old / aged if aged else None,
+               "beyond_delay_share": self._beyond / aged if aged else None}
         self._new_window()
         return out
 
@@ -136,7 +141,8 @@ def assess(window: dict, rate_hz: float, limits: Thresholds) -> tuple[str, str]:
     reasons = []
     if window.get("late_share") is not None and window["late_share"] > limits.late_share:
         reasons.append(f"{100 * window['late_share']:.2g} % of ticks late (limit {100 * limits.late_share:g} %)")
-    age = window.get("command_age_p99_ticks")
-    if age is not None and age > limits.command_age_ticks:
-        reasons.append(f"command age p99 {age:.0f} ticks (limit {limits.command_age_ticks:g})")
+    old = window.get("old_command_share")
+    if old is not None and old > OLD_SHARE:
+        reasons.append(f"command age above {limits.command_age_ticks:g} ticks on {100 * old:.2g} % of ticks "
+                       f"(p99 above the limit)")
     return ("WARN", "; ".join(reasons)) if reasons else ("OK", "")

@@ -242,3 +242,29 @@ def test_malformed_cdr_is_a_one_line_cdr_error():
     with pytest.raises(CdrError, match="^Vector3Stamped: 44 bytes, truncated in field header.frame_id$"):
         decode_vector3_stamped(v3[:12] + struct.pack("<I", 1000) + v3[16:])
     assert isinstance(CdrError("x"), ValueError)
+
+
+def test_diagnostics_encoder_equals_the_serializers():
+    """Exactly rosbags' bytes (zero padding, no tail); rclpy reads them back field for field."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.serialization import deserialize_message
+
+    from amb_plant.bag import TYPESTORE
+    from amb_plant.cdr import DiagnosticsEncoder
+
+    T = TYPESTORE.types
+    odd = {"k" * i: "v" * (7 - i) for i in range(7)}     # every string length mod 4, an empty key
+    for name, message, values in (("/plant: plant", "running", {"tick": "12", "late_share": "0.001"}),
+                                  ("n", "", {}), ("/a/b: plant", "warn; x", odd)):
+        data = DiagnosticsEncoder(name, "amb_plant").encode(3_000_000_007, 1, message, values)
+        ref = T["diagnostic_msgs/msg/DiagnosticArray"](
+            header=T["std_msgs/msg/Header"](stamp=T["builtin_interfaces/msg/Time"](sec=3, nanosec=7), frame_id=""),
+            status=[T["diagnostic_msgs/msg/DiagnosticStatus"](
+                level=1, name=name, message=message, hardware_id="amb_plant",
+                values=[T["diagnostic_msgs/msg/KeyValue"](key=k, value=v) for k, v in values.items()])])
+        assert data == bytes(TYPESTORE.serialize_cdr(ref, "diagnostic_msgs/msg/DiagnosticArray"))
+        back = deserialize_message(data, DiagnosticArray)
+        (status,) = back.status
+        assert (back.header.stamp.sec, back.header.stamp.nanosec) == (3, 7) and status.level == b"\x01"
+        assert (status.name, status.message, status.hardware_id) == (name, message, "amb_plant")
+        assert {kv.key: kv.value for kv in status.values} == values

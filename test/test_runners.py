@@ -164,8 +164,9 @@ def test_diagnostics_levels_follow_the_timing():
 
 def test_command_age_beyond_the_limit_warns():
     run, _, _ = drive("realtime", delay=lambda k: 12)
+    run.timing.age_limit = 10
     level, text = assess(run.timing.window(run.wall), run.rate, Thresholds(command_age_ticks=10))
-    assert level == "WARN" and "command age" in text
+    assert level == "WARN" and "command age above 10 ticks" in text
 
 
 def test_contact_decimation_publishes_one_message_per_window_with_its_peak():
@@ -190,11 +191,12 @@ def test_contact_decimation_publishes_one_message_per_window_with_its_peak():
 
 
 def test_timing_window_counts_only_the_ticks_since_the_last_window():
-    t = TickTiming(1e4, capacity=8)
+    t = TickTiming(1e4, capacity=8, age_limit=15, delay=1)
     for k in range(20):
         t.tick(1e-3 if k < 10 else 0.0, k)
     w = t.window(0.002)
-    assert w["ticks"] == 20 and w["late_share"] == 0.5      # counted over the window, not only the ring's 8
-    assert w["lateness_max_s"] == 1e-3 and w["command_age_p50_ticks"] == 9 and w["command_age_p99_ticks"] == 19
+    assert w["ticks"] == 20 and w["ticks_per_s"] == 1e4 and w["late_share"] == 0.5   # all 20, not the ring's 8
+    assert w["lateness_max_s"] == 1e-3 and w["command_age_max_ticks"] == 19
+    assert w["old_command_share"] == 4 / 20 and w["beyond_delay_share"] == 18 / 20   # ages 16-19; 2-19
     assert t.window(0.003)["ticks"] == 0
-    assert math.isclose(t.summary()["command_age_p50_ticks"], 15.5)
+    assert math.isclose(t.summary()["command_age_p50_ticks"], 15.5)    # the ring's last 8: ages 12-19

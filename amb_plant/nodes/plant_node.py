@@ -48,6 +48,7 @@ from .runtime import LATCHED, Diagnostics, run_node, running, schedule
 
 NOTE_EVERY = 5.0      # s between "waiting for a controller" log lines
 IDLE_WAIT = 0.05      # s: longest blocking wait while not ticking
+CHECK_EVERY = 5       # diagnostics periods between interference checks while ticking
 SUCCESS, FAILURE = TransitionCallbackReturn.SUCCESS, TransitionCallbackReturn.FAILURE
 
 
@@ -88,6 +89,7 @@ class PlantNode(LifecycleNode):
         self.scheduling: dict = {}
         self.bag_stats: dict = {}     # the recorder's counts (recorder.Recorder.stats), kept after it closed
         self.age_noted = False
+        self.checks = 0               # periodic jobs started
         self._config_error: Exception | None = None
         self._apply_settings()
         if v["autostart"]:
@@ -137,6 +139,8 @@ class PlantNode(LifecycleNode):
             self.get_logger().warning(note)
         self._open_bag()
         self.run_, self.port.run = run, run
+        if run.timing is not None:
+            run.timing.age_limit = self.settings.thresholds.command_age_ticks
         self.port.flash_ambient = v["flash_ambient"]
         self.runner = build(self.mode, run, self.port, self.settings, self.get_logger())
         self.finished = False
@@ -173,6 +177,8 @@ class PlantNode(LifecycleNode):
         auto = REALTIME_DECIMATION if self.mode == "realtime" else 1
         s.contact_decimation = v["contact_decimation"] or auto
         s.thresholds = Thresholds(v["late_share_warn"], v["command_age_warn"])
+        if self.run_ is not None and self.run_.timing is not None:
+            self.run_.timing.age_limit = v["command_age_warn"]
         self.port.every = Decimation(v["clock_decimation"] or auto, v["state_decimation"] or auto,
                                      v["flash_decimation"], s.contact_decimation)
         self.port.flash_ambient = v["flash_ambient"]
@@ -201,12 +207,13 @@ class PlantNode(LifecycleNode):
 
     # ---------------------------------------------------------------- main loop
     def run(self) -> None:
-        """Tick while active; otherwise wait on the node's entities. The interference check and /diagnostics
-        are due every diagnostics_period, one after the other on separate iterations (each costs about
-        100-500 us: two of them in one slack would make more ticks late)."""
-        self.port.check_interference(self.interference)
-        self.publish_diagnostics()
-        next_check = next_diag = time.perf_counter() + self.params.values["diagnostics_period"]
+        """Tick while active; otherwise wait on the node's entities. Every diagnostics_period the interference
+        check and /diagnostics are due: as a job of short steps (``_periodic``), one step after each tick,
+        so that each fits in the slack before the next tick (in one piece they cost 300-600 us here, which
+        would make several ticks late)."""
+        for _ in self._periodic():
+            pass
+        job, due = None, time.perf_counter() + self.params.values["diagnostics_period"]
         while running():
             if self.reset_requested:
                 self._stop_ticking()
@@ -231,13 +238,21 @@ class PlantNode(LifecycleNode):
                 self.port.drain()
                 if self.waiting:
                     self._check_controller()
-            now = time.perf_counter()
-            if now >= next_check:
-                self.port.check_interference(self.interference)
-                next_check = now + self.params.values["diagnostics_period"]
-            elif now >= next_diag:
-                self.publish_diagnostics()
-                next_diag = now + self.params.values["diagnostics_period"]
+            if job is not None:
+                job = None if next(job, None) is None else job
+            elif time.perf_counter() >= due:
+                self.checks += 1
+                job, due = self._periodic(), time.perf_counter() + self.params.values["diagnostics_period"]
+
+    def _periodic(self):
+        """The periodic work as steps (a generator): the interference check (two graph queries; every
+        CHECK_EVERY periods while ticking), then /diagnostics (publish_diagnostics' steps)."""
+        if not self.ticking or self.checks % CHECK_EVERY == 0:
+            self.port.check_interference(self.interference, 0)
+            yield True
+            self.port.check_interference(self.interference, 1)
+            yield True
+        yield from self._diagnostics_steps()
 
     def _start_ticking(self) -> None:
         """Ticking (re)starts: garbage collection out of the loop, scheduling once, the runner's clocks."""
@@ -345,6 +360,12 @@ class PlantNode(LifecycleNode):
         self.publish_diagnostics()
 
     def publish_diagnostics(self) -> None:
+        for _ in self._diagnostics_steps():
+            pass
+
+    def _diagnostics_steps(self):
+        """/diagnostics in steps of at most about 100 us here: the timing window and the level, the values
+        as strings, their encoding, the message published."""
         run = self.run_
         if run is None:
             self.diagnostics.publish("OK", "unconfigured", {"mode": self.mode})
@@ -356,12 +377,12 @@ class PlantNode(LifecycleNode):
             window = run.timing.window(run.wall)
             timing = assess(window, run.rate, self.settings.thresholds)
             values.update({f"window_{k}": v for k, v in window.items()})
-            age = window["command_age_p50_ticks"]
-            if age is not None and age > run.delay and not self.age_noted:
+            beyond = window["beyond_delay_share"]
+            if beyond is not None and beyond > 0.5 and not self.age_noted:
                 self.age_noted = True
-                self.get_logger().warning(f"command age p50 {age:g} ticks exceeds the controller's designed delay of "
-                                          f"{run.delay} (controller.delay_samples): the closed loop is not the "
-                                          "system the gains were designed for")
+                self.get_logger().warning(f"command age exceeds the controller's designed delay of {run.delay} "
+                                          f"(controller.delay_samples) on {100 * beyond:.0f} % of ticks: the closed "
+                                          "loop is not the system the gains were designed for")
         dropped = self.recorder.newly_dropped() if self.recorder is not None else 0
         if dropped:
             self.get_logger().warning(f"bag writer behind: {dropped} messages dropped (bag_dropped_messages)")
@@ -371,6 +392,7 @@ class PlantNode(LifecycleNode):
         level, text = health(state, failed=failed, timing=timing, dropped=dropped,
                              lost_policy=self.settings.timeout_policy if p.lost else "",
                              interference=max(self.interference.values()) > 1)
+        yield True
         sim_t = run.plant.t
         values = {"mode": self.mode, "tick": run.plant.tick, "sim_time_s": sim_t,
                   "realtime_factor": sim_t / run.wall if run.wall > 0 else 0.0,
@@ -379,7 +401,11 @@ class PlantNode(LifecycleNode):
                   "peak_contact_force_N": run.plant.peak_force, "controller_lost": p.lost,
                   "controller_lost_ticks": sum(loss.ticks for loss in p.losses),
                   "waiting_for_controller": self.waiting, **p.counts, **self.counts, **self.interference, **values}
-        self.diagnostics.publish(level, text, values)
+        values = {k: str(v) for k, v in values.items()}
+        yield True
+        data = self.diagnostics.encode(level, text, values)
+        yield True
+        self.diagnostics.send(data)
 
 
 def main(args: list[str] | None = None) -> int:

@@ -55,19 +55,19 @@ class RosPort:
         self.run = None        # the PlantRun being driven, set by the node
         self.recorder = None   # the run's Recorder, or None
 
-    def check_interference(self, seen: dict) -> None:
-        """Warn about, and count in ``seen`` (command_publishers_max, sensor_publishers_max), a second
-        publisher on amb/command or a second plant on amb/sensor."""
+    def check_interference(self, seen: dict, which: int) -> None:
+        """Warn about, and count in ``seen``, a second publisher on amb/command (``which`` 0:
+        command_publishers_max) or a second plant on amb/sensor (1: sensor_publishers_max)."""
         node = self.node
-        command, sensor = self.sub_command.topic_name, self.pub_sensor.topic_name
-        commands, sensors = node.count_publishers(command), node.count_publishers(sensor)
-        if (commands > 1 and commands > seen["command_publishers_max"]) or \
-                (sensors > 1 and sensors > seen["sensor_publishers_max"]):
-            node.get_logger().warning(f"interference: {commands} publishers on {command} and {sensors} on {sensor} "
-                                      "(expected 1 each): another controller or plant on this ROS domain and "
-                                      "namespace (or a controller that died recently, until its DDS lease expires)")
-        seen["command_publishers_max"] = max(seen["command_publishers_max"], commands)
-        seen["sensor_publishers_max"] = max(seen["sensor_publishers_max"], sensors)
+        topic = (self.sub_command if which == 0 else self.pub_sensor).topic_name
+        key = ("command_publishers_max", "sensor_publishers_max")[which]
+        count = node.count_publishers(topic)
+        if count > 1 and count > seen[key]:
+            what = "controller" if which == 0 else "plant"
+            node.get_logger().warning(f"interference: {count} publishers on {topic} (expected 1): another {what} on "
+                                      "this ROS domain and namespace" + (" (or a controller that died recently, "
+                                      "until its DDS lease expires)" if which == 0 else ""))
+        seen[key] = max(seen[key], count)
 
     # ---------------------------------------------------------------- Port
     def drain(self) -> None:

@@ -16,10 +16,11 @@ import sys
 import threading
 
 import rclpy
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.executors import ExternalShutdownException
 from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy
 
+from ..cdr import DiagnosticsEncoder
 from ..exitcodes import BAD_INPUT, FAILED, OK
 from ..interface import DIAGNOSTICS
 
@@ -41,7 +42,7 @@ COMMAND_OUT = {"lockstep": RELIABLE, "realtime": NEWEST}
 # callback that an executor dispatches, it is swallowed there. Loops check the flag and end cleanly.
 STOP = threading.Event()
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
-LEVELS = {"OK": DiagnosticStatus.OK, "WARN": DiagnosticStatus.WARN, "ERROR": DiagnosticStatus.ERROR}
+LEVELS = {"OK": 0, "WARN": 1, "ERROR": 2}   # diagnostic_msgs/DiagnosticStatus levels
 
 
 def running() -> bool:
@@ -50,28 +51,23 @@ def running() -> bool:
 
 class Diagnostics:
     """/diagnostics with one status ``name`` of ``node``: ``publish(level, message, values)``, ``level``
-    one of LEVELS, ``values`` shown as key/value strings. The message and its entries are built once and
-    updated in place: the plant publishes between two real-time ticks."""
+    one of LEVELS, ``values`` shown as key/value strings. Pre-serialized (cdr.DiagnosticsEncoder, about
+    20 us for 40 values): the plant publishes between two real-time ticks."""
 
     def __init__(self, node, name: str):
         self.node = node
         self.pub = node.create_publisher(DiagnosticArray, DIAGNOSTICS, 10)
-        self.status = DiagnosticStatus(name=name, hardware_id="amb_plant")
-        self.msg = DiagnosticArray(status=[self.status])
-        self.entries: dict[str, KeyValue] = {}
+        self.encoder = DiagnosticsEncoder(name, "amb_plant")
+
+    def encode(self, level: str, message: str, values: dict) -> bytes:
+        now = self.node.get_clock().now().nanoseconds
+        return self.encoder.encode(now, LEVELS[level], message, {k: str(v) for k, v in values.items()})
+
+    def send(self, data: bytes) -> None:
+        self.pub.publish(data)
 
     def publish(self, level: str, message: str, values: dict) -> None:
-        entries = []
-        for key, value in values.items():
-            entry = self.entries.get(key)
-            if entry is None:
-                entry = self.entries[key] = KeyValue(key=key)
-            entry.value = str(value)
-            entries.append(entry)
-        status = self.status
-        status.level, status.message, status.values = LEVELS[level], message, entries
-        self.msg.header.stamp = self.node.get_clock().now().to_msg()
-        self.pub.publish(self.msg)
+        self.send(self.encode(level, message, values))
 
 
 def pin_loop(cpu: int) -> str:
