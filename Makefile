@@ -44,6 +44,7 @@ lint: setup
 bench: setup
 	$(BIN)/python bench/bench_kernel.py
 	$(BIN)/python bench/bench_ros.py
+	$(BIN)/python bench/bench_realtime.py
 	$(BIN)/python bench/bench_analyze.py
 
 clean:

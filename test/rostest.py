@@ -99,16 +99,22 @@ class Client:
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
 
-    def call(self, srv_type, name: str, request=None, timeout: float = 20.0):
+    def call(self, srv_type, name: str, request=None, timeout: float = 20.0, attempts: int = 3):
+        """Call and wait for the answer. The request is sent again (``attempts`` in all) if no answer comes
+        within ``timeout`` / ``attempts``: on a loaded machine DDS may not have matched the server's reply
+        writer to this client's reader when the (fast) answer goes out, and rmw_fastrtps then drops it.
+        The services called here can take the same request twice."""
         client = self.node.create_client(srv_type, name)
         try:
             if not client.wait_for_service(timeout_sec=timeout):
                 raise AssertionError(f"service {name} not available within {timeout} s")
-            future = client.call_async(request or srv_type.Request())
-            self.executor.spin_until_future_complete(future, timeout_sec=timeout)
-            if not future.done():
-                raise AssertionError(f"service {name} did not answer within {timeout} s")
-            return future.result()
+            for _ in range(attempts):
+                future = client.call_async(request or srv_type.Request())
+                self.executor.spin_until_future_complete(future, timeout_sec=timeout / attempts)
+                if future.done():
+                    return future.result()
+                client.remove_pending_request(future)
+            raise AssertionError(f"service {name} did not answer within {timeout} s ({attempts} requests)")
         finally:
             self.node.destroy_client(client)
 
