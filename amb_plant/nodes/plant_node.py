@@ -284,7 +284,8 @@ class PlantNode(LifecycleNode):
         if now - self.last_note > NOTE_EVERY:
             self.last_note = now
             self.get_logger().info(f"{self.mode}: waiting for a controller on {port.pub_sensor.topic_name} / "
-                                   f"{port.sub_command.topic_name} ({now - self.wait_since:.0f} s)")
+                                   f"{port.sub_command.topic_name} ({now - self.wait_since:.0f} s)"
+                                   + port.unmatched())
 
     # ---------------------------------------------------------------- received messages
     def _record(self, topic: str, data: bytes) -> None:

@@ -69,6 +69,23 @@ class RosPort:
                                       "until its DDS lease expires)" if which == 0 else ""))
         seen[key] = max(seen[key], count)
 
+    def unmatched(self) -> str:
+        """Why a controller seen in the graph is not connected (its QoS does not match ours), or ""."""
+        node, out = self.node, []
+        me = (node.get_name(), node.get_namespace())
+        for endpoints, matched, ours, topic in (
+                (node.get_publishers_info_by_topic(self.sub_command.topic_name), self.sub_command.get_publisher_count(),
+                 self.sub_command.qos_profile, "amb/command"),
+                (node.get_subscriptions_info_by_topic(self.pub_sensor.topic_name),
+                 self.pub_sensor.get_subscription_count(), self.pub_sensor.qos_profile, "amb/sensor")):
+            theirs = [e for e in endpoints if (e.node_name, e.node_namespace) != me]
+            if theirs and not matched:
+                q = theirs[0].qos_profile
+                out.append(f"{theirs[0].node_name} is on {topic} but does not match: it has {q.reliability.name} "
+                           f"{q.durability.name}, the plant {ours.reliability.name} {ours.durability.name} "
+                           "(README, QoS)")
+        return "; " + "; ".join(out) if out else ""
+
     # ---------------------------------------------------------------- Port
     def drain(self) -> None:
         take, on_command = self.sub_command.handle.take_message, self.node.on_command
