@@ -194,3 +194,27 @@ def test_a_diverging_lockstep_run_stops_with_its_own_outcome(procs, tmp_path):
     assert "NaN" not in text and "Infinity" not in text
     s = json.loads(text)
     assert s["outcome"] == "diverged" and s["end"].startswith("diverged") and 0.0 < s["diverged_at_s"] < 0.3
+
+
+WRONG_QOS = """
+import time, rclpy
+from rclpy.qos import QoSProfile, QoSReliabilityPolicy
+from geometry_msgs.msg import Vector3Stamped
+from sensor_msgs.msg import JointState
+rclpy.init()
+node = rclpy.create_node("wrong_qos")
+best_effort = QoSProfile(depth=1, reliability=QoSReliabilityPolicy.BEST_EFFORT)
+node.create_publisher(Vector3Stamped, "amb/command", best_effort)
+node.create_subscription(JointState, "amb/sensor", lambda m: None, best_effort)
+time.sleep(60)
+"""
+
+
+def test_a_controller_whose_qos_does_not_match_is_named(procs, client):
+    """Lockstep needs a reliable command publisher: a best-effort one never connects, and the plant's
+    waiting line says who and why instead of only waiting."""
+    plant = procs.node("plant", {**QUIET, "sim.duration": 1.0})
+    procs.start([sys.executable, "-c", WRONG_QOS], "wrong")
+    client.spin_until(lambda: "does not match" in log_of(plant), 30.0, "the plant naming the mismatch")
+    line = next(ln for ln in log_of(plant).splitlines() if "does not match" in ln)
+    assert "wrong_qos is on amb/command" in line and "BEST_EFFORT" in line and "RELIABLE" in line
