@@ -97,13 +97,30 @@ def schedule(cpu: int, fifo_priority: int, log) -> dict:
     if fifo_priority:
         try:
             os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(fifo_priority))
-            out["scheduler"] = f"SCHED_FIFO {fifo_priority}"
+            out["scheduler"] = f"SCHED_FIFO {fifo_priority}" + rt_throttling()
         except OSError as exc:
             out["scheduler"] = (f"SCHED_OTHER: SCHED_FIFO {fifo_priority} not permitted ({exc.strerror}; needs "
                                 "CAP_SYS_NICE or an rtprio limit, e.g. in /etc/security/limits.conf)")
-    for key, text in out.items():
-        (log.warning if "not" in str(text) else log.info)(f"{key}: {text}")
+    for key, text in out.items():      # (rclpy: one severity per call site)
+        if "not " in str(text):
+            log.warning(f"{key}: {text}")
+        else:
+            log.info(f"{key}: {text}")
     return out or {"scheduler": "SCHED_OTHER (fifo_priority 0)", "cpu": "not pinned (cpu -1)"}
+
+
+def rt_throttling() -> str:
+    """What the kernel's real-time throttling does to a busy-waiting SCHED_FIFO loop ("" if nothing)."""
+    try:
+        with open("/proc/sys/kernel/sched_rt_runtime_us") as f, open("/proc/sys/kernel/sched_rt_period_us") as g:
+            runtime, period = int(f.read()), int(g.read())
+    except (OSError, ValueError):
+        return ""
+    if runtime < 0 or runtime >= period:
+        return ""
+    return (f", but not throttle-free: the kernel stops real-time threads for {(period - runtime) / 1e3:g} ms "
+            f"every {period / 1e3:g} ms (kernel.sched_rt_runtime_us = {runtime}), which a busy-waiting loop hits "
+            "every period: set it to -1 or leave fifo_priority at 0")
 
 
 def ours(exc: BaseException) -> bool:
