@@ -172,6 +172,10 @@ class ControllerNode(Node):
             values.update({"harmonic": h.enabled, "harmonic_u_V": abs(h.u), "synchronous_amplitude_m": abs(h.estimate)})
         self.diagnostics.publish("OK", law + (" + harmonic" if h is not None and h.enabled else ""), values)
 
+    def destroy_node(self) -> None:
+        self.poller.close()
+        super().destroy_node()
+
 
 def main(args: list[str] | None = None) -> int:
     """``ros2 run amb_plant controller [--ros-args ...]``."""

@@ -112,10 +112,12 @@ class PlantNode(LifecycleNode):
         if self.run_ is not None and self.run_.finished:
             self.get_logger().warning(f"run finished ({self.run_.end_reason}): call ~/reset to run again")
         self.active = True
+        self.get_logger().info("active" + (f" at tick {self.run_.plant.tick}" if self.run_ is not None else ""))
         return SUCCESS
 
     def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
         self.active = False
+        self.get_logger().info("inactive (paused)" + (f" at tick {self.run_.plant.tick}" if self.run_ else ""))
         return SUCCESS
 
     def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
@@ -155,7 +157,7 @@ class PlantNode(LifecycleNode):
         if self.recorder is not None:
             self.recorder.write(I.CONFIG, 0, config)
         self.get_logger().info(f"{self.mode} run: {run.n} ticks at {run.rate:g} Hz ({cfg['sim.duration']:g} s), "
-                               f"controller law {self.law_name()}" + ("" if self.active else ", inactive"))
+                               f"controller law {self.law_name()}")
 
     def _open_bag(self) -> None:
         v = self.params.values
@@ -407,6 +409,10 @@ class PlantNode(LifecycleNode):
         data = self.diagnostics.encode(level, text, values)
         yield True
         self.diagnostics.send(data)
+
+    def destroy_node(self) -> None:
+        self.poller.close()
+        super().destroy_node()
 
 
 def main(args: list[str] | None = None) -> int:

@@ -28,12 +28,20 @@ class Poller:
         self._next = 0
         self.refresh()
 
+    def close(self) -> None:
+        """Release the wait sets while the context is alive (call before destroying the node): an rcl
+        wait set finalised after its context was shut down is undefined behaviour."""
+        for ws in (self._wait_set, self._one):
+            ws.destroy_when_not_in_use()
+
     def refresh(self) -> None:
         """Pick up the entities the node has now (call after creating services or subscriptions)."""
         services, subscriptions = list(self.node.services), list(self.node.subscriptions)
         self.all = [*services, *subscriptions]
         self.entities = [e for e in self.all if not any(e is x for x in self.exclude)]
         self._next = 0
+        if getattr(self, "_wait_set", None) is not None:
+            self.close()
         self._wait_set = _rclpy.WaitSet(len(subscriptions), 0, 0, 0, len(services), 0, self.node.context.handle)
         self._one = _rclpy.WaitSet(1, 0, 0, 0, 0, 0, self.node.context.handle)
 

@@ -10,6 +10,7 @@ integration), each reported in one line on stderr.
 from __future__ import annotations
 
 import contextlib
+import faulthandler
 import os
 import signal
 import sys
@@ -140,6 +141,7 @@ def run_node(node_class, args: list[str] | None = None) -> int:
     written; ``node.failed`` (a reason string, or empty) makes the exit code FAILED. An error of this
     project while the node is being built (bad parameters, a bag that exists) is BAD_INPUT.
     """
+    faulthandler.enable()      # a crash in native code (rcl, DDS) leaves the Python stack in the log
     for sig in STOP_SIGNALS:
         signal.signal(sig, lambda signum, frame: STOP.set())
     rclpy.init(args=args, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
