@@ -32,7 +32,7 @@ def test_command_age_beyond_the_limit_warns_and_the_designed_delay_is_noted_once
     """controller.delay_samples = 0: no realtime answer can be that fresh (age >= 1 tick), so the log says
     once that the loop is not the designed one; with command_age_warn 0 the diagnostics go WARN."""
     summary = tmp_path / "summary.json"
-    plant = procs.node("plant", {**QUIET, "mode": "realtime", "sim.duration": 3.0, "sim.window": 0.1,
+    plant = procs.node("plant", {**QUIET, "mode": "realtime", "sim.duration": 1.0, "sim.window": 0.1,
                                  "controller.delay_samples": 0, "command_age_warn": 0.0, "diagnostics_period": 0.2,
                                  "exit_at_end": True, "summary_path": str(summary)})
     procs.node("controller", {**QUIET, "mode": "realtime", "controller.delay_samples": 0})

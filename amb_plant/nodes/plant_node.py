@@ -46,7 +46,8 @@ from .recorder import Recorder
 from .ros_port import Decimation, RosPort
 from .runtime import LATCHED, Diagnostics, run_node, running, schedule
 
-NOTE_EVERY = 5.0      # s between "waiting for a controller" log lines
+NOTE_EVERY = 5.0      # s between "waiting for a controller" log lines (the first after FIRST_NOTE s)
+FIRST_NOTE = 2.0
 IDLE_WAIT = 0.05      # s: longest blocking wait while not ticking
 CHECK_EVERY = 5       # diagnostics periods between interference checks while ticking
 SUCCESS, FAILURE = TransitionCallbackReturn.SUCCESS, TransitionCallbackReturn.FAILURE
@@ -148,7 +149,8 @@ class PlantNode(LifecycleNode):
         self.finished = False
         self.reset_requested = False
         self.waiting = self.mode != "internal" and v["wait_for_controller"]
-        self.wait_since = self.last_note = time.perf_counter()
+        self.wait_since = time.perf_counter()
+        self.last_note = self.wait_since - NOTE_EVERY + FIRST_NOTE
         self.counts = dict.fromkeys(self.counts, 0)
         self.bag_stats = {}
         self.interference = dict.fromkeys(self.interference, 0)
