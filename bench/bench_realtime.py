@@ -1,7 +1,8 @@
 """Benchmark (not a test): realtime mode at 10 kHz, the project's plant against a bare rclpy loop doing the
 same I/O, all in one command. It reports; it asserts nothing (exit code 0 whatever the figures).
 
-    python bench/bench_realtime.py [--seconds 10] [--cases bare,pair,pair-reliable,plant,experiment]
+    python bench/bench_realtime.py [--seconds 10] [--cases bare,pair,pair-reliable,no-dds,plant,experiment]
+                                   [--no-pin]
 
 Cases (one table row each; --cases selects a subset, default all):
 
@@ -15,7 +16,9 @@ Cases (one table row each; --cases selects a subset, default all):
   sample already published, newer than the one held); 5 us of busy-spin stand-in work; publish ONE
   pre-serialized JointState as bytes, its stamp and positions patched in place with struct.pack_into
   at offsets found by serialising marker values. No executor; gc frozen and disabled during the loop.
-  Self-contained: nothing of amb_plant is imported for the bare cases.
+  Self-contained: nothing of amb_plant is imported for the bare cases. Pinned as the project's loop is
+  (``amb experiment`` in realtime): the loop's thread on the last CPU, this process's other threads and
+  the controller on the others (--no-pin: neither the bare nor the project's loop is pinned).
 - ``pair``: the same loop plus a bare answering controller (this file, hidden flag --bare-controller),
   a separate process: subscription to bench/sensor best effort keep last 1, blocking on an rcl wait set
   (as rclpy.wait_for_message does; it leaves the CPU to the loop and the DDS threads on a 2-core box:
@@ -25,6 +28,9 @@ Cases (one table row each; --cases selects a subset, default all):
   bench/command, best effort keep last 1000.
 - ``pair-reliable``: the same controller with a reliable keep-last-100 sensor subscription: a controller
   that cannot keep up then works through a queue of old samples, and the command age grows to the depth.
+- ``no-dds``: the project's realtime loop (amb_plant.plant_run.PlantRun driven by
+  amb_plant.runners.realtime) in this process with a Port that drops every message: the physics and the
+  bookkeeping alone against the wall clock, so that the rows below show what DDS adds.
 - ``plant``: the project's plant node alone, realtime mode, not waiting for a controller
   (``python -m amb_plant.nodes.plant_node --ros-args -p mode:=realtime -p wait_for_controller:=false
   -p exit_at_end:=true -p summary_path:=... -p sim.duration:=SECONDS``); figures from its JSON summary.
@@ -70,10 +76,10 @@ STAMP_STEP_NS = 1_000_000_000 // RATE_HZ     # stamp of tick k = k * 100 000 ns 
 WORK_S = 5e-6                                # stand-in for the plant's computation per tick
 JOINTS = ["rotor_x", "rotor_y", "rotor_spin"]
 SENSOR_TOPIC, COMMAND_TOPIC = "bench/sensor", "bench/command"
-CASES = ("bare", "pair", "pair-reliable", "plant", "experiment")
+CASES = ("bare", "pair", "pair-reliable", "no-dds", "plant", "experiment")
 LABELS = {"bare": "bare loop alone", "pair": "bare pair, best effort depth 1",
-          "pair-reliable": "bare pair, reliable depth 100", "plant": "project plant alone",
-          "experiment": "project plant + controller"}
+          "pair-reliable": "bare pair, reliable depth 100", "no-dds": "project loop, no DDS",
+          "plant": "project plant alone", "experiment": "project plant + controller"}
 KEYS = ("ticks_per_s", "lateness_p50_s", "lateness_p99_s", "lateness_max_s", "late_share", "answered_share",
         "command_age_p50_ticks", "command_age_p99_ticks")
 MATCH_TIMEOUT_S = 30.0
@@ -310,6 +316,50 @@ def plant_alone(seconds: float) -> dict:
         return check_summary(json.loads(path.read_text()))
 
 
+class _NoPort:
+    """The project's realtime runner with nothing behind its Port: what the loop costs without DDS."""
+
+    def drain(self): pass
+    def send_sample(self, k, x, y): pass
+    def outputs(self, k, row): pass
+    def contact(self, k, row, peak, share): pass
+    def serve(self): pass
+    def wait(self, timeout): pass
+    def stopping(self): return False
+
+
+class _NoLog:
+    def info(self, message): pass
+    def warning(self, message): pass
+
+
+def loop_without_dds(seconds: float) -> dict:
+    """The plant's realtime loop (PlantRun and runners.realtime) in this process, pinned like the node's,
+    GC frozen, every message dropped: the physics and bookkeeping alone against the wall clock."""
+    from amb_plant import Config
+    from amb_plant.nodes.experiment import loop_cpu
+    from amb_plant.plant_run import PlantRun
+    from amb_plant.runners import Settings, build
+
+    run = PlantRun(Config.load(None, [f"sim.duration={seconds}", f"sim.window={min(0.1, seconds)}"]), "realtime")
+    runner = build("realtime", run, _NoPort(), Settings(command_timeout=1e9), _NoLog())
+    before = os.sched_getaffinity(0)
+    if PIN and loop_cpu() >= 0:
+        os.sched_setaffinity(0, {loop_cpu()})
+    gc.collect()
+    gc.freeze()
+    gc.disable()
+    try:
+        runner.start()
+        while not run.finished:
+            runner.step()
+    finally:
+        gc.enable()
+        gc.unfreeze()
+        os.sched_setaffinity(0, before)
+    return check_summary(run.summary())
+
+
 def experiment(seconds: float) -> dict:
     from amb_plant import Config
     from amb_plant.nodes.experiment import run_experiment
@@ -378,7 +428,8 @@ def main() -> None:
     if args.seconds <= 0:
         ap.error("--seconds: allowed > 0")
     run = {"bare": lambda s: bare_loop(s), "pair": lambda s: bare_loop(s, "best-effort"),
-           "pair-reliable": lambda s: bare_loop(s, "reliable"), "plant": plant_alone, "experiment": experiment}
+           "pair-reliable": lambda s: bare_loop(s, "reliable"), "no-dds": loop_without_dds, "plant": plant_alone,
+           "experiment": experiment}
     load = " ".join(f"{x:.2f}" for x in os.getloadavg())
     print(f"realtime bench at {RATE_HZ / 1000:g} kHz, {args.seconds:g} s per case; cpu_count {os.cpu_count()}, "
           f"load average {load}; ROS_DOMAIN_ID {os.environ['ROS_DOMAIN_ID']}, "
