@@ -16,7 +16,9 @@ Every message is stamped with logical time: sample k is at t_k = k / sim.rate_hz
 | amb/config | std_msgs/String | JSON object of the plant's parameters (params keys); transient local |
 | /diagnostics | diagnostic_msgs/DiagnosticArray | plant and controller status, about 1 Hz wall time |
 
-amb/sensor, amb/command, amb/contact and amb/state are reliable, keep last 1000 (lockstep loses nothing).
+amb/contact and amb/state are reliable, keep last 1000; amb/sensor and amb/command are reliable, keep last
+1000 in lockstep (nothing is lost) and keep only the newest in realtime (nodes.runtime: SENSOR_OUT,
+COMMAND_IN, SENSOR_IN, COMMAND_OUT; the README's "QoS for your controller").
 """
 
 from __future__ import annotations
