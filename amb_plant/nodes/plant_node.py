@@ -83,7 +83,7 @@ class PlantNode(LifecycleNode):
         self.ticking = False
         self.reset_requested = False
         self.failed = ""              # set when the run failed (bag write, divergence): exit code FAILED
-        self.finished = False         # the current run's summary is written
+        self.reported = False         # the current run's summary is written
         self.runs = 0
         self.counts = {"rejected_service_calls": 0, "undecodable_commands": 0}
         self.interference = {"command_publishers_max": 0, "sensor_publishers_max": 0}
@@ -142,11 +142,9 @@ class PlantNode(LifecycleNode):
             self.get_logger().warning(note)
         self._open_bag()
         self.run_, self.port.run = run, run
-        if run.timing is not None:
-            run.timing.age_limit = self.settings.thresholds.command_age_ticks
-        self.port.flash_ambient = v["flash_ambient"]
+        self._apply_settings()
         self.runner = build(self.mode, run, self.port, self.settings, self.get_logger())
-        self.finished = False
+        self.reported = False
         self.reset_requested = False
         self.waiting = self.mode != "internal" and v["wait_for_controller"]
         self.wait_since = time.perf_counter()
@@ -174,17 +172,18 @@ class PlantNode(LifecycleNode):
         self.failed = self.failed or rec.close_reporting(self.get_logger())
 
     def _apply_settings(self) -> None:
-        """Node parameters into the runner's settings and the port's decimation (0: the mode's default)."""
+        """Node parameters into the runner's settings, the port's decimation (0: the mode's default) and the
+        diagnostics thresholds (the run's timing counts commands older than command_age_warn)."""
         v, s = self.params.values, self.settings
         s.command_timeout, s.timeout_policy = v["command_timeout"], v["timeout_policy"]
         s.publish_decimation = v["publish_decimation"]
         auto = REALTIME_DECIMATION if self.mode == "realtime" else 1
         s.contact_decimation = v["contact_decimation"] or auto
-        s.thresholds = Thresholds(v["late_share_warn"], v["command_age_warn"])
+        self.thresholds = Thresholds(v["late_share_warn"], v["command_age_warn"])
         if self.run_ is not None and self.run_.timing is not None:
             self.run_.timing.age_limit = v["command_age_warn"]
         self.port.every = Decimation(v["clock_decimation"] or auto, v["state_decimation"] or auto,
-                                     v["flash_decimation"], s.contact_decimation)
+                                     v["flash_decimation"])
         self.port.flash_ambient = v["flash_ambient"]
 
     def law_name(self) -> str:
@@ -343,9 +342,9 @@ class PlantNode(LifecycleNode):
     def finish(self, reason: str) -> None:
         """End the run: log and write the summary (also on Ctrl-C, with what was computed); close the bag."""
         run = self.run_
-        if run is None or self.finished:
+        if run is None or self.reported:
             return
-        self.finished = True
+        self.reported = True
         run.end(reason)
         self.failed = self.failed or run.failed
         if self.recorder is not None:
@@ -380,7 +379,7 @@ class PlantNode(LifecycleNode):
         values: dict = {}
         if run.timing is not None:
             window = run.timing.window(run.wall)
-            timing = assess(window, run.rate, self.settings.thresholds)
+            timing = assess(window, run.rate, self.thresholds)
             values.update({f"window_{k}": v for k, v in window.items()})
             beyond = window["beyond_delay_share"]
             if beyond is not None and beyond > 0.5 and not self.age_noted:

@@ -4,7 +4,7 @@ Every per-tick message is encoded by amb_plant.cdr from the fields amb_plant.mes
 as bytes (4 us instead of 14 us for a message object) and handed to the bag recorder as the same
 bytes. Commands are taken raw and decoded (amb_plant.cdr); an undecodable one is rejected and counted.
 /clock, amb/state and amb/flash_temperature go out every ``clock``, ``state`` and ``flash`` ticks
-(``Decimation``); amb/contact once per window of ``contact`` ticks (runners.window).
+(``Decimation``); amb/contact once per window the runner gathers (runners.window).
 """
 
 from __future__ import annotations
@@ -25,12 +25,12 @@ from .runtime import COMMAND_IN, RELIABLE, SENSOR_OUT, running
 
 @dataclass
 class Decimation:
-    """Ticks between messages [ticks]: /clock, amb/state, amb/flash_temperature (in contact), amb/contact."""
+    """Ticks between messages [ticks]: /clock, amb/state, amb/flash_temperature (in contact). amb/contact
+    goes out once per window of the runner's (Settings.contact_decimation)."""
 
     clock: int = 1
     state: int = 1
     flash: int = 100
-    contact: int = 1
 
 
 class RosPort:

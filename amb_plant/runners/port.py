@@ -7,12 +7,11 @@ plain Python (a controller that answers with known delays, a fake clock).
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Callable, Protocol
 
 import numpy as np
 
-from ..timing import Thresholds
 
 
 class Port(Protocol):
@@ -53,7 +52,7 @@ class Settings:
 
     command_timeout [s]; timeout_policy (commands.POLICIES); contact_decimation [ticks] (amb/contact
     every N ticks, with the window's peak force and mean share; lockstep and realtime);
-    publish_decimation [ticks] (internal mode: amb/sensor and amb/contact per window); thresholds for /diagnostics;
+    publish_decimation [ticks] (internal mode: amb/sensor and amb/contact per window);
     clock: wall clock [s] (time.perf_counter; tests pass a fake one).
     """
 
@@ -61,5 +60,4 @@ class Settings:
     timeout_policy: str = "hold"
     contact_decimation: int = 1
     publish_decimation: int = 1
-    thresholds: Thresholds = field(default_factory=Thresholds)
     clock: Callable[[], float] = time.perf_counter
