@@ -54,8 +54,9 @@ plant:
     mode: lockstep            # lockstep | realtime | internal (read at start)
     command_timeout: 1.0      # [s] lockstep wait for the command answering a sample
     timeout_policy: hold      # hold | zero | stop when it is missing
-    state_decimation: 1       # publish amb/state every N ticks
+    state_decimation: 0       # publish amb/state every N ticks (0: 1, in realtime 10)
     flash_decimation: 100     # publish amb/flash_temperature every N ticks in contact
 controller:
   ros__parameters:
+    mode: lockstep            # lockstep | realtime: the QoS matching the plant's mode (read at start)
     diagnostics_period: 1.0   # [s]
