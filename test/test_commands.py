@@ -87,3 +87,27 @@ def test_realtime_holds_the_newest_and_loses_a_silent_controller():
     p.receive(5, 3.0, 3.0)
     assert p.newest(6, silent_for=0.0, timeout=0.5) == (3.0, 3.0) and not p.lost
     assert p.report(1e4)["controller_losses"] == [{"start_s": 4e-4, "end_s": 6e-4, "ticks": 1}]
+
+
+def test_answered_share_counts_the_samples_whose_answer_was_applied():
+    """Lockstep: each answer taken. Realtime: each answer held at some tick, once however long it is held;
+    an answer superseded before any tick held it is not counted."""
+    p = lockstep()
+    for k in range(4):
+        p.published(k)
+        if k != 2:
+            p.receive(k, 1.0, 1.0)
+            assert p.take(k) == (1.0, 1.0)
+        else:
+            p.missing(k)
+    assert p.report(1e4)["answered_share"] == 0.75
+    rt = CommandProtocol(v0=10.0, lockstep=False)
+    assert rt.report(1e4)["answered_share"] is None            # nothing published yet
+    for k in range(10):
+        rt.published(k)
+        if k in (1, 2, 5):
+            rt.receive(k - 1, 0.5, 0.5)                        # answers to samples 0, 1 and 4
+        if k == 5:
+            rt.receive(k, 0.7, 0.7)                            # and to 5, in the same tick: 4 is never held
+        rt.newest(k, 0.0, 1.0)
+    assert rt.answered == 3 and rt.report(1e4)["answered_share"] == 0.3   # 0, 1 and 5 of 10 samples
