@@ -28,7 +28,7 @@ from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
 from . import interface as I
-from . import kernel as K
+from . import layout as L
 from . import messages as M
 from .cdr import JointStateEncoder, Vector3StampedEncoder
 
@@ -309,7 +309,7 @@ def write_result_bag(result: "SimResult", path: str | Path, storage: str = "mcap
         bag.write_msg(CONFIG, 0, config_message(cfg))
         for k, row in enumerate(rows):
             ns = I.stamp_ns(k, rate)
-            bag.write(SENSOR, ns, sensor.encode(ns, *M.sensor_fields(k, rate, omega, row[K.R_XR], row[K.R_YR])))
+            bag.write(SENSOR, ns, sensor.encode(ns, *M.sensor_fields(k, rate, omega, row[L.R_XR], row[L.R_YR])))
             if k + delay < n:
                 bag.write(COMMAND, ns, vector.encode(ns, *M.command_fields(rows[k + delay])))
             if k % state_decimation == 0:

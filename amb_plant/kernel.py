@@ -32,29 +32,15 @@ from numba import njit
 from amb_controller.pid import pid_update as _pid_update_py
 
 from .contact import contact_force
+from .layout import (  # the layouts of p, s, the monitor and the record rows
+    A_H, B_H, C_B, C_M, C_R, DT, ECC, K_B, K_F, K_M, M_B, M_R, MON_COUNT, MON_DIVERGED, MON_IN, MON_LAST_END,
+    MON_MAX, MON_PEAK, MON_PEN, MON_SIZE, MON_T, MU, N_SUB, OMEGA, PHI, PULSE_AX, PULSE_AY, PULSE_T, PULSE_T0,
+    R_B, R_CONTACT, R_FC, R_FPEAK, R_R, R_T, R_VCX, R_VCY, R_VXB, R_VXR, R_VYB, R_VYR, R_XB, R_XR, R_YB, R_YR,
+    V_0, V_EPS, VXB, VXR, VYB, VYR, XB, XR, YB, YR,
+)
 from .magnetic import amb_force
 
 pid_update = njit(cache=True)(_pid_update_py)
-
-# parameter vector layout
-(M_R, R_R, ECC, PHI, OMEGA, M_B, C_B, K_B, C_R, MU, V_EPS, A_H, B_H,
- C_M, K_M, K_F, V_0, DT, N_SUB, PULSE_T0, PULSE_T, PULSE_AX, PULSE_AY, R_B) = range(24)
-N_PARAMS = 24
-
-# state vector layout
-XR, YR, VXR, VYR, XB, YB, VXB, VYB = range(8)
-
-# contact monitor layout: in contact now, last penetration and its time, episode count, current episode's
-# peak, end time of the last finished episode, largest force so far, time the state diverged (nan: it has not)
-MON_IN, MON_PEN, MON_T, MON_COUNT, MON_PEAK, MON_LAST_END, MON_MAX, MON_DIVERGED = range(8)
-MON_SIZE = 8
-
-# record columns (one row per tick, sampled at the tick's start unless noted)
-(R_T, R_XR, R_YR, R_VXR, R_VYR, R_XB, R_YB, R_FC, R_FPEAK, R_VCX, R_VCY, R_CONTACT, R_VXB, R_VYB) = range(14)
-REC_COLUMNS = ("t", "x_r", "y_r", "vx_r", "vy_r", "x_b", "y_b", "f_c", "f_peak", "v_cx", "v_cy", "contact",
-               "vx_b", "vy_b")
-REC_UNITS = ("s", "m", "m", "m/s", "m/s", "m", "m", "N", "N", "V", "V", "1", "m/s", "m/s")
-# f_peak: largest force during the tick; v_cx, v_cy: voltages held during the tick; contact: share of it in contact
 
 
 def new_monitor() -> np.ndarray:

@@ -2,7 +2,7 @@
 
 The plant node and ``bag.write_result_bag`` both publish through these, so a live run and a headless
 one write the same numbers (layouts in ``interface``; the header stamp is ``interface.stamp_ns``).
-Rows are record rows, columns ``kernel.REC_COLUMNS``; every field is a Python float in SI units.
+Rows are record rows, columns ``layout.REC_COLUMNS``; every field is a Python float in SI units.
 """
 
 from __future__ import annotations
@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from typing import Sequence
 
-from . import kernel as K
+from . import layout as L
 
 TWO_PI = 2.0 * math.pi
 
@@ -34,17 +34,17 @@ def sensor_fields(k: int, rate_hz: float, omega: float, x: float, y: float) -> t
 def state_fields(row: Sequence[float]) -> tuple[Fields4, Fields4]:
     """amb/state (interface.STATE_JOINTS) of a record row: position (x_r, y_r, x_b, y_b) [m] and velocity
     (vx_r, vy_r, vx_b, vy_b) [m/s], the true state at the tick's start."""
-    return ((float(row[K.R_XR]), float(row[K.R_YR]), float(row[K.R_XB]), float(row[K.R_YB])),
-            (float(row[K.R_VXR]), float(row[K.R_VYR]), float(row[K.R_VXB]), float(row[K.R_VYB])))
+    return ((float(row[L.R_XR]), float(row[L.R_YR]), float(row[L.R_XB]), float(row[L.R_YB])),
+            (float(row[L.R_VXR]), float(row[L.R_VYR]), float(row[L.R_VXB]), float(row[L.R_VYB])))
 
 
 def contact_fields(row: Sequence[float]) -> Fields3:
     """amb/contact vector of a record row: (f_c [N] at the tick's start, peak f_c over the tick [N], share of
     the tick in contact)."""
-    return float(row[K.R_FC]), float(row[K.R_FPEAK]), float(row[K.R_CONTACT])
+    return float(row[L.R_FC]), float(row[L.R_FPEAK]), float(row[L.R_CONTACT])
 
 
 def command_fields(applied_row: Sequence[float]) -> Fields3:
     """amb/command vector answering a sample, from the record row of the tick that applied it (controller
     delay later): (v_cx [V], v_cy [V], 0)."""
-    return float(applied_row[K.R_VCX]), float(applied_row[K.R_VCY]), 0.0
+    return float(applied_row[L.R_VCX]), float(applied_row[L.R_VCY]), 0.0

@@ -13,6 +13,7 @@ from typing import NamedTuple
 import numpy as np
 
 from . import kernel as K
+from . import layout as L
 from . import messages as M
 from .contact import hertz_of
 from .magnetic import linearise
@@ -25,14 +26,14 @@ EPISODE_CAPACITY = 100_000
 def pack(cfg: Config) -> np.ndarray:
     """The kernel's parameter vector for a Config (layout in amb_plant.kernel)."""
     h = hertz_of(cfg)
-    p = np.zeros(K.N_PARAMS)
-    p[K.M_R], p[K.R_R], p[K.ECC], p[K.PHI], p[K.OMEGA] = cfg["m_r"], cfg["R_r"], cfg["e"], cfg["phi"], cfg["Omega"]
-    p[K.M_B], p[K.C_B], p[K.K_B], p[K.C_R], p[K.MU] = cfg["m_b"], cfg["c_b"], cfg["k_b"], cfg["c_r"], cfg["mu"]
-    p[K.V_EPS], p[K.A_H], p[K.B_H] = cfg["bearing.slip_smoothing"], h.a_coef, h.b_coef
-    p[K.C_M], p[K.K_M], p[K.K_F], p[K.V_0] = cfg["c_m"], cfg["amb.k_m"], cfg["amb.k_f"], cfg["amb.bias_voltage"]
-    p[K.DT] = 1.0 / cfg["sim.rate_hz"]
-    p[K.R_B] = cfg["R_b"]
-    p[K.N_SUB] = cfg["sim.substeps"] or auto_substeps(cfg)
+    p = np.zeros(L.N_PARAMS)
+    p[L.M_R], p[L.R_R], p[L.ECC], p[L.PHI], p[L.OMEGA] = cfg["m_r"], cfg["R_r"], cfg["e"], cfg["phi"], cfg["Omega"]
+    p[L.M_B], p[L.C_B], p[L.K_B], p[L.C_R], p[L.MU] = cfg["m_b"], cfg["c_b"], cfg["k_b"], cfg["c_r"], cfg["mu"]
+    p[L.V_EPS], p[L.A_H], p[L.B_H] = cfg["bearing.slip_smoothing"], h.a_coef, h.b_coef
+    p[L.C_M], p[L.K_M], p[L.K_F], p[L.V_0] = cfg["c_m"], cfg["amb.k_m"], cfg["amb.k_f"], cfg["amb.bias_voltage"]
+    p[L.DT] = 1.0 / cfg["sim.rate_hz"]
+    p[L.R_B] = cfg["R_b"]
+    p[L.N_SUB] = cfg["sim.substeps"] or auto_substeps(cfg)
     return p
 
 
@@ -79,7 +80,7 @@ class Plant:
     def __init__(self, cfg: Config, episode_capacity: int = EPISODE_CAPACITY):
         self.cfg = cfg
         self.p = pack(cfg)
-        self.dt = float(self.p[K.DT])
+        self.dt = float(self.p[L.DT])
         self.episodes = np.full((episode_capacity, 3), np.nan)
         self.reset()
 
@@ -92,7 +93,7 @@ class Plant:
         self.tick = 0
         self.monitor = K.new_monitor()
         self.episodes[:] = np.nan
-        self.p[K.PULSE_T] = 0.0
+        self.p[L.PULSE_T] = 0.0
         self.last_peak = 0.0
         self.last_contact_share = 0.0
         self.applied = (0.0, 0.0)
@@ -100,7 +101,7 @@ class Plant:
     def warm_up(self) -> None:
         """Load (or compile) the kernel's per-tick functions now, on copies: the first tick of a real-time
         run must not pay 0.2 s for it."""
-        row = np.empty(len(K.REC_COLUMNS))
+        row = np.empty(len(L.REC_COLUMNS))
         K.record_sample(row, self.t, self.state.copy(), self.p)
         K.advance(self.t, self.state.copy(), 0.0, 0.0, self.p.copy(), self.monitor.copy(), self.episodes[:1].copy())
         K.state_force(self.state, self.p)
@@ -112,28 +113,28 @@ class Plant:
 
     def sample(self) -> Sample:
         """The sensor reading at the current tick (true displacement; noise is the node's business)."""
-        omega = float(self.p[K.OMEGA])
-        return Sample(self.tick, self.t, float(self.state[K.XR]), float(self.state[K.YR]),
+        omega = float(self.p[L.OMEGA])
+        return Sample(self.tick, self.t, float(self.state[L.XR]), float(self.state[L.YR]),
                       M.spin_angle(self.tick, self.cfg["sim.rate_hz"], omega), omega)
 
     def record(self, row: np.ndarray) -> None:
-        """Write the current tick's record row (kernel.REC_COLUMNS sampled now: time, state, force)."""
+        """Write the current tick's record row (layout.REC_COLUMNS sampled now: time, state, force)."""
         K.record_sample(row, self.t, self.state, self.p)
 
     def step_recorded(self, row: np.ndarray, v_cx: float, v_cy: float) -> None:
         """``step`` and complete ``row`` with the tick's peak force, contact share and applied voltages."""
         self.step(v_cx, v_cy)
-        row[K.R_FPEAK], row[K.R_CONTACT] = self.last_peak, self.last_contact_share
-        row[K.R_VCX], row[K.R_VCY] = self.applied
+        row[L.R_FPEAK], row[L.R_CONTACT] = self.last_peak, self.last_contact_share
+        row[L.R_VCX], row[L.R_VCY] = self.applied
 
     def add_velocity(self, dvx: float, dvy: float) -> None:
         """Add (dvx, dvy) [m/s] to the rotor velocity now."""
-        self.state[K.VXR] += dvx
-        self.state[K.VYR] += dvy
+        self.state[L.VXR] += dvx
+        self.state[L.VYR] += dvy
 
     def step(self, v_cx: float, v_cy: float) -> None:
         """Hold control voltages v_cx, v_cy [V] (clamped to +-V_0) over one tick and advance."""
-        v0 = self.p[K.V_0]
+        v0 = self.p[L.V_0]
         vx = min(max(float(v_cx), -v0), v0)
         vy = min(max(float(v_cy), -v0), v0)
         self.applied = (vx, vy)
@@ -151,10 +152,10 @@ class Plant:
         ``start`` [s] (default now). The housing accelerates; rotor and bearing feel the inertial force."""
         d = math.radians(direction_deg)
         a = peak_g * G0
-        self.p[K.PULSE_T0] = self.t if start is None else start
-        self.p[K.PULSE_T] = duration
-        self.p[K.PULSE_AX] = a * math.cos(d)
-        self.p[K.PULSE_AY] = a * math.sin(d)
+        self.p[L.PULSE_T0] = self.t if start is None else start
+        self.p[L.PULSE_T] = duration
+        self.p[L.PULSE_AX] = a * math.cos(d)
+        self.p[L.PULSE_AY] = a * math.sin(d)
 
     def apply_shock(self, cfg: Config | None = None) -> str:
         """Apply the shock.* parameters of ``cfg`` (default the plant's) now; returns what was applied."""
@@ -169,7 +170,7 @@ class Plant:
     # contact state, as the contact service reports it
     @property
     def in_contact(self) -> bool:
-        return bool(self.monitor[K.MON_IN])
+        return bool(self.monitor[L.MON_IN])
 
     @property
     def contact_force(self) -> float:
@@ -179,21 +180,21 @@ class Plant:
     @property
     def last_contact_end(self) -> float:
         """End time [s] of the last finished contact episode (nan if none has ended)."""
-        return float(self.monitor[K.MON_LAST_END])
+        return float(self.monitor[L.MON_LAST_END])
 
     @property
     def diverged_at(self) -> float:
         """Time [s] at which the state diverged (kernel: non-finite or beyond R_b), nan if it has not."""
-        return float(self.monitor[K.MON_DIVERGED])
+        return float(self.monitor[L.MON_DIVERGED])
 
     @property
     def episode_count(self) -> int:
-        return int(self.monitor[K.MON_COUNT])
+        return int(self.monitor[L.MON_COUNT])
 
     @property
     def peak_force(self) -> float:
         """Largest normal force since reset [N]."""
-        return float(self.monitor[K.MON_MAX])
+        return float(self.monitor[L.MON_MAX])
 
     def episode_table(self) -> np.ndarray:
         """Rows (start [s], end [s] or nan if ongoing, peak force [N]) of every stored contact episode."""

@@ -16,7 +16,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from . import kernel as K
+from . import layout as L
 from .contact import Y_CAP, hertz_of
 from .events import DIVERGED, classify, episodes_as_dicts
 from .frames import SyncVector, synchronous_vector
@@ -27,7 +27,7 @@ ENDS = ("completed", "interrupted", "diverged")
 
 @dataclass
 class SimResult:
-    """A finished, interrupted or diverged run: ``rec`` has one row per tick, columns ``kernel.REC_COLUMNS``,
+    """A finished, interrupted or diverged run: ``rec`` has one row per tick, columns ``layout.REC_COLUMNS``,
     or, for runs longer than the simulator's record cap, one row per ``decimation`` ticks (the first
     tick's sample, the largest f_peak and the mean contact share of its ticks); then ``running`` holds
     the exact summary's data. ``end`` is one of ENDS, ``law`` the controller that ran, ``notes`` the
@@ -49,7 +49,7 @@ class SimResult:
     def __getitem__(self, column: str) -> np.ndarray:
         """A record column by name: t [s], x_r, y_r, x_b, y_b [m], vx_r, vy_r, vx_b, vy_b [m/s], f_c, f_peak [N],
         v_cx, v_cy [V], contact [share of the tick]."""
-        return self.rec[:, K.REC_COLUMNS.index(column)]
+        return self.rec[:, L.REC_COLUMNS.index(column)]
 
     @property
     def ticks(self) -> int:
@@ -99,10 +99,10 @@ class SimResult:
         """Time series to ``.npz`` (columns as arrays, plus episodes) or ``.csv`` (header row ``t [s],x_r [m],...``)."""
         path = Path(path)
         if path.suffix == ".csv":
-            header = ",".join(f"{n} [{u}]" for n, u in zip(K.REC_COLUMNS, K.REC_UNITS, strict=True))
+            header = ",".join(f"{n} [{u}]" for n, u in zip(L.REC_COLUMNS, L.REC_UNITS, strict=True))
             np.savetxt(path, self.rec, delimiter=",", header=header, comments="")
         elif path.suffix == ".npz":
-            arrays: dict[str, Any] = {n: self[n] for n in K.REC_COLUMNS}
+            arrays: dict[str, Any] = {n: self[n] for n in L.REC_COLUMNS}
             np.savez_compressed(path, episodes=self.episodes, **arrays)
         else:
             raise ValueError(f"--out {str(path)!r}: allowed suffixes .npz, .csv")
@@ -114,8 +114,8 @@ def end_window_mask(t: np.ndarray, cfg: Config) -> np.ndarray:
 
 
 def window_outcome(rows: np.ndarray, cfg: Config) -> str:
-    """events.classify over record rows (columns kernel.REC_COLUMNS)."""
-    return classify(rows[:, K.R_CONTACT], rows[:, K.R_XR] - rows[:, K.R_XB], rows[:, K.R_YR] - rows[:, K.R_YB],
+    """events.classify over record rows (columns layout.REC_COLUMNS)."""
+    return classify(rows[:, L.R_CONTACT], rows[:, L.R_XR] - rows[:, L.R_XB], rows[:, L.R_YR] - rows[:, L.R_YB],
                     1.0 / cfg["sim.rate_hz"], cfg["Omega"])
 
 
@@ -132,7 +132,7 @@ def summarize(cfg: Config, window: np.ndarray, *, peak: float, max_displacement:
     diverged_at: time [s] the state diverged (nan if not: then outcome is classified from the window);
     notes: the runner's warnings, listed in ``warnings`` after cfg.notes and before the flags' lines.
     """
-    t, x, y = window[:, K.R_T], window[:, K.R_XR], window[:, K.R_YR]
+    t, x, y = window[:, L.R_T], window[:, L.R_XR], window[:, L.R_YR]
     sv = synchronous_vector(t, x, y, cfg["Omega"], cfg["phi"]) if len(t) else SyncVector(*[math.nan] * 4)
     sim_time = ticks / cfg["sim.rate_hz"]
     diverged = not math.isnan(diverged_at)
@@ -144,7 +144,7 @@ def summarize(cfg: Config, window: np.ndarray, *, peak: float, max_displacement:
     warnings += lines
     return {
         "peak_contact_force_N": peak,
-        "steady_contact_force_N": _mean(window[:, K.R_FC]),
+        "steady_contact_force_N": _mean(window[:, L.R_FC]),
         "contact_episodes": episode_count,
         "in_contact_at_end": in_contact_at_end,
         "outcome": DIVERGED if diverged else window_outcome(window, cfg),
@@ -192,7 +192,7 @@ class RunningRecord:
 
     def __init__(self, cfg: Config):
         self.cfg = cfg
-        self.rows = np.full((int(math.ceil(cfg["sim.window"] * cfg["sim.rate_hz"])) + 2, len(K.REC_COLUMNS)), np.nan)
+        self.rows = np.full((int(math.ceil(cfg["sim.window"] * cfg["sim.rate_hz"])) + 2, len(L.REC_COLUMNS)), np.nan)
         self.ticks = 0
         self.peak = 0.0
         self.max_displacement = 0.0
@@ -203,9 +203,9 @@ class RunningRecord:
     def commit(self, k: int) -> None:
         row = self.rows[k % len(self.rows)]
         self.ticks = k + 1
-        if row[K.R_FPEAK] > self.peak:
-            self.peak = float(row[K.R_FPEAK])
-        r = math.hypot(row[K.R_XR], row[K.R_YR])
+        if row[L.R_FPEAK] > self.peak:
+            self.peak = float(row[L.R_FPEAK])
+        r = math.hypot(row[L.R_XR], row[L.R_YR])
         if r > self.max_displacement:
             self.max_displacement = r
 
@@ -217,8 +217,8 @@ class RunningRecord:
         for j in range(max(0, len(rows) - n), len(rows)):
             self.rows[(k0 + j) % n] = rows[j]
         self.ticks = k0 + len(rows)
-        self.peak = max(self.peak, float(np.max(rows[:, K.R_FPEAK])))
-        self.max_displacement = max(self.max_displacement, float(np.max(np.hypot(rows[:, K.R_XR], rows[:, K.R_YR]))))
+        self.peak = max(self.peak, float(np.max(rows[:, L.R_FPEAK])))
+        self.max_displacement = max(self.max_displacement, float(np.max(np.hypot(rows[:, L.R_XR], rows[:, L.R_YR]))))
 
     def last(self, ticks: int) -> np.ndarray:
         """The last ``ticks`` committed rows (at most the ring's length), oldest first."""
@@ -229,7 +229,7 @@ class RunningRecord:
                 diverged_at: float = math.nan, notes: Sequence[str] = ()) -> dict:
         """summarize() over the committed rows (arguments as there)."""
         rows = self.last(len(self.rows))
-        window = rows[end_window_mask(rows[:, K.R_T], self.cfg)]
+        window = rows[end_window_mask(rows[:, L.R_T], self.cfg)]
         return summarize(self.cfg, window, peak=self.peak, max_displacement=self.max_displacement, ticks=self.ticks,
                          episode_count=episode_count, in_contact_at_end=in_contact_at_end, wall_time_s=wall_time_s,
                          diverged_at=diverged_at, notes=notes)

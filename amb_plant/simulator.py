@@ -22,6 +22,7 @@ from amb_controller import laws
 from amb_controller.pid import STATE_SIZE, PIDGains
 
 from . import kernel as K
+from . import layout as L
 from .params import Config
 from .plant import Plant, Sample
 from .preflight import check
@@ -132,7 +133,7 @@ class CompiledLoop:
         self.delay = cfg["controller.delay_samples"]
         self.done = 0
         # zero ticks: loads (or compiles) the kernel so that neither counts in the wall time
-        self.run(0, np.empty((0, len(K.REC_COLUMNS))))
+        self.run(0, np.empty((0, len(L.REC_COLUMNS))))
 
     def run(self, k0: int, rows: np.ndarray) -> None:
         p = self.plant
@@ -181,7 +182,7 @@ class _Full:
     running = None
 
     def __init__(self, n: int):
-        self.rec = np.full((n, len(K.REC_COLUMNS)), np.nan)
+        self.rec = np.full((n, len(L.REC_COLUMNS)), np.nan)
         self.ticks = 0
 
     def buffer(self, k0: int, m: int) -> np.ndarray:
@@ -200,8 +201,8 @@ class _Decimated:
     def __init__(self, cfg: Config, n: int, d: int):
         self.d = d
         self.chunk = d * max(1, CHUNK // d)  # whole buckets per chunk
-        self.buf = np.full((self.chunk, len(K.REC_COLUMNS)), np.nan)
-        self.rec = np.full((math.ceil(n / d), len(K.REC_COLUMNS)), np.nan)
+        self.buf = np.full((self.chunk, len(L.REC_COLUMNS)), np.nan)
+        self.rec = np.full((math.ceil(n / d), len(L.REC_COLUMNS)), np.nan)
         self.running = RunningRecord(cfg)
         self.ticks = 0
 
@@ -225,8 +226,8 @@ def decimate(rows: np.ndarray, d: int) -> np.ndarray:
     """One row per ``d`` rows: the first row's sample, with f_peak the largest and contact the mean of them."""
     starts = np.arange(0, len(rows), d)
     out = rows[starts].copy()
-    out[:, K.R_FPEAK] = np.maximum.reduceat(rows[:, K.R_FPEAK], starts)
-    out[:, K.R_CONTACT] = np.add.reduceat(rows[:, K.R_CONTACT], starts) / np.diff(np.append(starts, len(rows)))
+    out[:, L.R_FPEAK] = np.maximum.reduceat(rows[:, L.R_FPEAK], starts)
+    out[:, L.R_CONTACT] = np.add.reduceat(rows[:, L.R_CONTACT], starts) / np.diff(np.append(starts, len(rows)))
     return out
 
 

@@ -28,7 +28,7 @@ from scipy.special import lambertw
 
 from amb_controller.pid import PID, PIDGains
 from amb_plant import Config, ParameterError, simulate
-from amb_plant import kernel as K
+from amb_plant import layout as L
 from amb_plant.magnetic import amb_force
 from amb_plant.params import BY_KEY
 from amb_plant.plant import pack
@@ -44,10 +44,10 @@ POINTS_PER_TICK = 11  # output points per tick (ends included) at which the peak
 def lsoda_run(cfg: Config) -> tuple[float, float]:
     """The peer: solve_ivp(LSODA) tick by tick under the ZOH PID. Returns (simulated s, peak contact force N)."""
     p = [float(v) for v in pack(cfg)]
-    m_r, r_r, phi, omega, m_b = p[K.M_R], p[K.R_R], p[K.PHI], p[K.OMEGA], p[K.M_B]
-    c_b, k_b, c_r, mu, v_eps = p[K.C_B], p[K.K_B], p[K.C_R], p[K.MU], p[K.V_EPS]
-    a_h, b_h, c_m, k_m, k_f, v_0 = p[K.A_H], p[K.B_H], p[K.C_M], p[K.K_M], p[K.K_F], p[K.V_0]
-    unb = m_r * p[K.ECC] * omega**2
+    m_r, r_r, phi, omega, m_b = p[L.M_R], p[L.R_R], p[L.PHI], p[L.OMEGA], p[L.M_B]
+    c_b, k_b, c_r, mu, v_eps = p[L.C_B], p[L.K_B], p[L.C_R], p[L.MU], p[L.V_EPS]
+    a_h, b_h, c_m, k_m, k_f, v_0 = p[L.A_H], p[L.B_H], p[L.C_M], p[L.K_M], p[L.K_F], p[L.V_0]
+    unb = m_r * p[L.ECC] * omega**2
 
     def contact_force(pen):
         """Eq 3 inverted: y (2/3 - ln y) = d with y = f_c / B, d = A pen / B, on the branch y < exp(-1/3)."""
@@ -84,7 +84,7 @@ def lsoda_run(cfg: Config) -> tuple[float, float]:
     pending = (0.0, 0.0)
     peak = 0.0
     for k in range(n):
-        command = pid.step(s[K.XR], s[K.YR])
+        command = pid.step(s[L.XR], s[L.YR])
         if delay:
             command, pending = pending, command
         t0, t1 = k * dt, (k + 1) * dt
@@ -93,7 +93,7 @@ def lsoda_run(cfg: Config) -> tuple[float, float]:
         if not sol.success:
             raise RuntimeError(f"LSODA failed in tick {k}: {sol.message}")
         y = sol.y
-        pen = np.max(np.hypot(y[K.XR] - y[K.XB], y[K.YR] - y[K.YB])) - c_r
+        pen = np.max(np.hypot(y[L.XR] - y[L.XB], y[L.YR] - y[L.YB])) - c_r
         peak = max(peak, contact_force(pen))  # f_c rises with the penetration
         s = y[:, -1].copy()
     return n * dt, peak

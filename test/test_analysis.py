@@ -8,7 +8,7 @@ import matplotlib.image as mpimg
 import numpy as np
 import pytest
 
-from amb_plant import Config, kernel as K, simulate
+from amb_plant import Config, layout as L, simulate
 from amb_plant.analysis import TRACE_POINTS, add_parser, analyze, analyze_bag
 from amb_plant.plant import auto_substeps
 from amb_plant.bag import BagError, BagReader, BagWriter, write_result_bag
@@ -216,7 +216,7 @@ def test_bag_without_messages_is_an_error(tmp_path):
 
 def test_non_finite_positions_are_skipped_counted_and_warned(case, tmp_path, capsys):
     rec = case.rec.copy()
-    cols = {n: i for i, n in enumerate(K.REC_COLUMNS)}
+    cols = {n: i for i, n in enumerate(L.REC_COLUMNS)}
     rec[2400:2410, cols["x_r"]] = np.nan  # in the end window (0.2 .. 0.25 s)
     rec[100:105, cols["y_b"]] = np.inf
     bad = SimResult(case.cfg, rec, case.episodes, case.episode_count, case.in_contact_at_end, 1.0)

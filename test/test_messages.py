@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from amb_plant import Config, kernel as K, messages as M
+from amb_plant import Config, layout as L, messages as M
 from amb_plant.plant import Plant
 
 TWO_PI = 2 * math.pi
@@ -50,8 +50,8 @@ def test_sensor_fields():
 
 
 def test_record_fields_are_the_columns_by_name():
-    row = np.arange(len(K.REC_COLUMNS), dtype=float) * 1.5 + 0.25  # every column a different value
-    col = {name: row[K.REC_COLUMNS.index(name)] for name in K.REC_COLUMNS}
+    row = np.arange(len(L.REC_COLUMNS), dtype=float) * 1.5 + 0.25  # every column a different value
+    col = {name: row[L.REC_COLUMNS.index(name)] for name in L.REC_COLUMNS}
     pos, vel = M.state_fields(row)
     assert pos == tuple(col[n] for n in ("x_r", "y_r", "x_b", "y_b"))
     assert vel == tuple(col[n] for n in ("vx_r", "vy_r", "vx_b", "vy_b"))

@@ -10,7 +10,7 @@ import pytest
 
 from amb_controller import laws
 from amb_plant import Config
-from amb_plant import kernel as K
+from amb_plant import layout as L
 from amb_plant.plant_run import PlantRun
 from amb_plant.runners import Settings, build
 from amb_plant.simulator import simulate
@@ -71,7 +71,7 @@ class Port:
         self.ticks_out.append(k)
 
     def contact(self, k, row, peak, share) -> None:
-        self.out.append((k, float(row[K.R_FC]), peak, share))
+        self.out.append((k, float(row[L.R_FC]), peak, share))
 
     def serve(self) -> None:
         self.served += 1
@@ -122,7 +122,7 @@ def test_realtime_applies_the_newest_command_and_reports_its_age(delay):
     rows = run.record.last(100)
     answers = [law(s) for s in port.sent]
     for k in range(run.n - 100, run.n):
-        assert rows[k - (run.n - 100), K.R_VCX] == pytest.approx(answers[k - delay][0], abs=1e-12)
+        assert rows[k - (run.n - 100), L.R_VCX] == pytest.approx(answers[k - delay][0], abs=1e-12)
 
 
 def test_realtime_skips_stale_answers_and_rejects_early_ones():
@@ -185,8 +185,8 @@ def test_contact_decimation_publishes_one_message_per_window_with_its_peak():
     assert firsts == list(range(0, run.n, 7)) and port.ticks_out == list(range(run.n))
     for k, f_c, peak, share in port.out:
         window = rows[k:k + 7]
-        assert f_c == rows[k, K.R_FC] and peak == window[:, K.R_FPEAK].max()
-        assert share == pytest.approx(window[:, K.R_CONTACT].mean())
+        assert f_c == rows[k, L.R_FC] and peak == window[:, L.R_FPEAK].max()
+        assert share == pytest.approx(window[:, L.R_CONTACT].mean())
     assert max(peak for *_, peak, _ in port.out) > 0          # the run touched down
 
 

@@ -17,7 +17,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState, Temperature
 
 from .. import interface as I
-from .. import kernel as K
+from .. import layout as L
 from .. import messages
 from ..cdr import ClockEncoder, JointStateEncoder, TemperatureEncoder, Vector3StampedEncoder
 from .runtime import COMMAND_IN, RELIABLE, SENSOR_OUT, running
@@ -109,7 +109,7 @@ class RosPort:
 
     def contact(self, k: int, row, peak: float, share: float) -> None:
         ns = I.stamp_ns(k, self.run.rate)
-        data = self.enc_vector.encode(ns, float(row[K.R_FC]), peak, share)
+        data = self.enc_vector.encode(ns, float(row[L.R_FC]), peak, share)
         self.pub_contact.publish(data)
         if self.recorder is not None:
             self.recorder.write(I.CONTACT, ns, data)
@@ -123,9 +123,9 @@ class RosPort:
             self.pub_state.publish(data)
             if rec is not None:
                 rec.write(I.STATE, ns, data)
-        if row[K.R_CONTACT] > 0.0 and run.flash_table is not None and k % self.every.flash == 0:
+        if row[L.R_CONTACT] > 0.0 and run.flash_table is not None and k % self.every.flash == 0:
             ns = I.stamp_ns(k, run.rate)
-            data = self.enc_temperature.encode(ns, self.flash_ambient + run.flash_table(float(row[K.R_FC])), 0.0)
+            data = self.enc_temperature.encode(ns, self.flash_ambient + run.flash_table(float(row[L.R_FC])), 0.0)
             self.pub_flash.publish(data)
             if rec is not None:
                 rec.write(I.FLASH, ns, data)

@@ -12,7 +12,7 @@ import numpy as np
 
 from amb_controller.pid import PIDGains
 
-from .. import kernel as K
+from .. import layout as L
 from ..simulator import CompiledLoop, law_loop
 from .port import Log, Port, Settings
 from .window import Windows
@@ -24,7 +24,7 @@ class Internal:
     def __init__(self, run, port: Port, settings: Settings, log: Log):
         self.run, self.port, self.settings, self.log = run, port, settings, log
         self.windows = Windows(settings.publish_decimation, run.n)
-        self.rows = np.full((CHUNK, len(K.REC_COLUMNS)), np.nan)
+        self.rows = np.full((CHUNK, len(L.REC_COLUMNS)), np.nan)
         self.loop = law_loop(run.plant, run.kick_tick, run.kick)
         self.started = 0.0
 
@@ -54,7 +54,7 @@ class Internal:
             run.record.commit_rows(k, rows)
             seen = getattr(self.loop, "seen", None)
             for w in self.windows.add_rows(k, rows, None if seen is None else seen[:m]):
-                x, y = (w.row[K.R_XR], w.row[K.R_YR]) if w.seen is None else w.seen
+                x, y = (w.row[L.R_XR], w.row[L.R_YR]) if w.seen is None else w.seen
                 self.port.send_sample(w.first, float(x), float(y))
                 self.port.contact(w.first, w.row, w.peak, w.share)
             for j in range(m):

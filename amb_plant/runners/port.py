@@ -24,7 +24,7 @@ class Port(Protocol):
         """Publish sample k: the sensor reading x, y [m] (and /clock when due)."""
 
     def outputs(self, k: int, row: np.ndarray) -> None:
-        """Tick k is done (``row``: its record, kernel.REC_COLUMNS): amb/state and amb/flash_temperature
+        """Tick k is done (``row``: its record, layout.REC_COLUMNS): amb/state and amb/flash_temperature
         when due (the port's decimation)."""
 
     def contact(self, k: int, row: np.ndarray, peak: float, share: float) -> None:

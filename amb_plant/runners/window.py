@@ -9,7 +9,7 @@ from typing import Iterator, NamedTuple
 
 import numpy as np
 
-from .. import kernel as K
+from .. import layout as L
 
 
 class Window(NamedTuple):
@@ -32,7 +32,7 @@ class Windows:
 
     def add(self, k: int, row: np.ndarray) -> Window | None:
         """Tick k's finished row; the window it completes, if any (every = 1: always, without a copy)."""
-        peak, share = float(row[K.R_FPEAK]), float(row[K.R_CONTACT])
+        peak, share = float(row[L.R_FPEAK]), float(row[L.R_CONTACT])
         if self.every == 1:
             return Window(k, row, peak, share)
         w = self._open
@@ -56,8 +56,8 @@ class Windows:
             w = self._open
             end = min(m, j + dec - (k - w[0]))
             seg = rows[j:end]
-            w[2] = max(w[2], float(seg[:, K.R_FPEAK].max()))
-            w[3] += float(seg[:, K.R_CONTACT].sum())
+            w[2] = max(w[2], float(seg[:, L.R_FPEAK].max()))
+            w[3] += float(seg[:, L.R_CONTACT].sum())
             w[4] += len(seg)
             j = end
             if k0 + end - w[0] >= dec or k0 + end >= self.n:

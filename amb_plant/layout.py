@@ -1,0 +1,76 @@
+"""The layouts of the kernel's vectors, declared once and without numba: the compiled kernel, the plant,
+the results, the bag writer and the nodes all read them from here (importing the kernel only to know an
+index would load numba).
+
+Each layout is a table of (name, unit, meaning); the index constants below it follow the table's order,
+which test/test_layout.py checks name by name, so a new slot is one row and one name.
+"""
+
+from __future__ import annotations
+
+# parameter vector p (plant.pack fills it from a Config)
+PARAMETERS = (
+    ("m_r", "kg", "rotor mass"),
+    ("R_r", "m", "rotor radius"),
+    ("e", "m", "unbalance eccentricity"),
+    ("phi", "rad", "unbalance phase"),
+    ("Omega", "rad/s", "rotor speed"),
+    ("m_b", "kg", "auxiliary bearing mass"),
+    ("c_b", "N s/m", "bearing mount damping"),
+    ("k_b", "N/m", "bearing mount stiffness"),
+    ("c_r", "m", "radial clearance to the auxiliary bearing"),
+    ("mu", "1", "friction coefficient"),
+    ("v_eps", "m/s", "slip speed over which the friction sign is smoothed"),
+    ("a_h", "N/m", "eq 3 coefficient A (contact.Hertz.a_coef)"),
+    ("b_h", "N", "eq 3 coefficient B (contact.Hertz.b_coef)"),
+    ("c_m", "m", "AMB air gap"),
+    ("k_m", "N m^2/V^2", "AMB force coefficient (eq 6)"),
+    ("k_f", "m^2/V^2", "AMB saturation coefficient (eq 6; saturation force k_m / k_f)"),
+    ("V_0", "V", "AMB bias voltage, the command clamp"),
+    ("dt", "s", "tick"),
+    ("n_sub", "1", "RK4 substeps per tick"),
+    ("pulse_t0", "s", "start of a base half-sine acceleration pulse"),
+    ("pulse_T", "s", "its duration (0: none)"),
+    ("pulse_ax", "m/s^2", "its peak acceleration along x"),
+    ("pulse_ay", "m/s^2", "its peak acceleration along y"),
+    ("R_b", "m", "auxiliary bearing radius"),
+)
+(M_R, R_R, ECC, PHI, OMEGA, M_B, C_B, K_B, C_R, MU, V_EPS, A_H, B_H,
+ C_M, K_M, K_F, V_0, DT, N_SUB, PULSE_T0, PULSE_T, PULSE_AX, PULSE_AY, R_B) = range(len(PARAMETERS))
+N_PARAMS = len(PARAMETERS)
+
+# state vector s (fixed frame, relative to the housing)
+STATE = (
+    ("x_r", "m", "rotor x"), ("y_r", "m", "rotor y"), ("vx_r", "m/s", "rotor vx"), ("vy_r", "m/s", "rotor vy"),
+    ("x_b", "m", "bearing x"), ("y_b", "m", "bearing y"), ("vx_b", "m/s", "bearing vx"), ("vy_b", "m/s", "bearing vy"),
+)
+XR, YR, VXR, VYR, XB, YB, VXB, VYB = range(len(STATE))
+
+# contact monitor
+MONITOR = (
+    ("in", "1", "in contact now"),
+    ("pen", "m", "last penetration"),
+    ("t", "s", "its time"),
+    ("count", "1", "contact episodes so far"),
+    ("peak", "N", "the current episode's peak force"),
+    ("last_end", "s", "end time of the last finished episode (nan: none)"),
+    ("max", "N", "largest force so far"),
+    ("diverged", "s", "time the state diverged (nan: it has not)"),
+)
+MON_IN, MON_PEN, MON_T, MON_COUNT, MON_PEAK, MON_LAST_END, MON_MAX, MON_DIVERGED = range(len(MONITOR))
+MON_SIZE = len(MONITOR)
+
+# record columns: one row per tick, sampled at the tick's start unless noted
+RECORD = (
+    ("t", "s", "time"),
+    ("x_r", "m", "rotor x"), ("y_r", "m", "rotor y"), ("vx_r", "m/s", "rotor vx"), ("vy_r", "m/s", "rotor vy"),
+    ("x_b", "m", "bearing x"), ("y_b", "m", "bearing y"),
+    ("f_c", "N", "normal contact force"),
+    ("f_peak", "N", "largest contact force during the tick"),
+    ("v_cx", "V", "control voltage held during the tick, x"), ("v_cy", "V", "the same, y"),
+    ("contact", "1", "share of the tick in contact"),
+    ("vx_b", "m/s", "bearing vx"), ("vy_b", "m/s", "bearing vy"),
+)
+(R_T, R_XR, R_YR, R_VXR, R_VYR, R_XB, R_YB, R_FC, R_FPEAK, R_VCX, R_VCY, R_CONTACT, R_VXB, R_VYB) = range(len(RECORD))
+REC_COLUMNS = tuple(name for name, _, _ in RECORD)
+REC_UNITS = tuple(unit for _, unit, _ in RECORD)
