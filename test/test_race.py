@@ -1,0 +1,70 @@
+"""The rolling-element race law (amb_plant.race) driven directly, against hand calculations: with the
+contact force held, the race accelerates at mu f_c R_b / J_i until it rolls with the rotor."""
+
+import math
+
+import numpy as np
+import pytest
+
+from amb_plant.race import race_step, spin_up
+
+J, OMEGA, R_R, R_B = 2.65e-4, 1000.0, 0.0445, 0.045     # issue 10: a 0.117 kg steel ring, the case study
+V_R = OMEGA * R_R                                         # rotor surface speed [m/s]
+ROLLING = V_R / R_B                                       # 988.9 rad/s
+
+
+@pytest.mark.parametrize("f_c, mu, t90", [(15e3, 0.1, 3.49e-3), (196.0, 0.1, 0.267), (196.0, 0.3, 0.089)])
+def test_spin_up_time_is_the_issues_hand_value(f_c, mu, t90):
+    """t90 = 0.9 (Omega R_r / R_b) J_i / (mu f_c R_b)."""
+    run = spin_up(f_c, mu, V_R, R_B, J, t_end=3 * t90)
+    assert run.t90 == pytest.approx(t90, rel=0.05)
+    assert run.t90 == pytest.approx(0.9 * ROLLING * J / (mu * f_c * R_B), rel=1e-9)
+
+
+@pytest.mark.parametrize("f_c, mu", [(15e3, 0.1), (196.0, 0.3), (3e3, 0.05)])
+def test_slip_work_while_spinning_up_is_the_final_kinetic_energy(f_c, mu):
+    """The clutch identity: at constant surface speed the work lost in slip equals 1/2 J omega^2 (129 J),
+    whatever mu and f_c."""
+    run = spin_up(f_c, mu, V_R, R_B, J, t_end=2.0 * ROLLING * J / (mu * f_c * R_B))
+    assert run.omega[-1] == pytest.approx(ROLLING, rel=1e-12)
+    assert run.work[-1] == pytest.approx(0.5 * J * ROLLING**2, rel=0.02)
+    assert 0.5 * J * ROLLING**2 == pytest.approx(129.57, abs=0.01)
+
+
+def test_the_stuck_race_rolls_without_chatter_and_the_step_does_not_matter():
+    """Once rolling the race stays exactly at the rolling speed with no friction (no drag): no chatter;
+    and the integrator is exact, so a step 100 times longer gives the same spin-up (no stiffness limit)."""
+    fine, coarse = (spin_up(15e3, 0.1, V_R, R_B, J, h=h, t_end=0.01) for h in (1e-6, 1e-4))
+    assert fine.t90 == pytest.approx(coarse.t90, rel=1e-9)
+    late = fine.t > 4e-3
+    assert np.all(fine.omega[late] == ROLLING) and np.all(fine.friction[late] == 0.0)
+    assert fine.work[-1] == pytest.approx(coarse.work[-1], rel=1e-9)
+
+
+def test_with_drag_the_stuck_race_needs_the_drag_and_slides_when_the_contact_cannot_give_it():
+    t0, c_d = 0.01, 1e-5                                   # N m, N m s
+    drag = t0 + c_d * ROLLING
+    run = spin_up(15e3, 0.1, V_R, R_B, J, t0=t0, c_d=c_d, t_end=0.01)
+    assert run.omega[-1] == pytest.approx(ROLLING, rel=1e-12)
+    assert run.friction[-1] == pytest.approx(-drag / R_B, rel=1e-9)     # the rotor drives the drag
+    # a contact that cannot provide the drag torque: mu f_c R_b < drag, the race falls behind
+    weak = 0.5 * drag / (0.1 * R_B)
+    omega, friction, _, stuck = race_step(ROLLING, 1e-4, weak, V_R, 0.0, 0.1, R_B, J, t0, c_d, True)
+    assert not stuck and omega < ROLLING and friction == pytest.approx(-0.1 * weak)
+
+
+def test_out_of_contact_the_race_coasts_down_exponentially():
+    """No contact, viscous drag only: omega(t) = omega0 exp(-c_d t / J_i)."""
+    c_d, h = 2e-5, 1e-3
+    omega, stuck = ROLLING, True
+    for _ in range(100):
+        omega, friction, work, stuck = race_step(omega, h, 0.0, V_R, 0.0, 0.1, R_B, J, 0.0, c_d, stuck)
+        assert friction == work == 0.0 and not stuck
+    assert omega == pytest.approx(ROLLING * math.exp(-c_d * 0.1 / J), rel=1e-12)
+
+
+def test_a_reversed_rotor_spins_the_race_the_other_way():
+    forward, backward = spin_up(15e3, 0.1, V_R, R_B, J), spin_up(15e3, 0.1, -V_R, R_B, J)
+    np.testing.assert_allclose(backward.omega, -forward.omega, rtol=1e-12)
+    assert backward.t90 == pytest.approx(forward.t90, rel=1e-12)
+    np.testing.assert_allclose(backward.work, forward.work, rtol=1e-12)
