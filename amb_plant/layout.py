@@ -2,38 +2,38 @@
 the results, the bag writer and the nodes all read them from here (importing the kernel only to know an
 index would load numba).
 
-Each layout is a table of (name, unit, meaning); the index constants below it follow the table's order,
-which test/test_layout.py checks name by name, so a new slot is one row and one name.
+Each layout is a table of (name, unit, meaning[, source]); the index constants below it follow the
+table's order, which test/test_layout.py checks name by name, so a new slot is one row and one name.
 """
 
 from __future__ import annotations
 
-# parameter vector p (plant.pack fills it from a Config)
+# parameter vector p: name, unit, meaning, and the Config key plant.pack copies into it ("": derived there)
 PARAMETERS = (
-    ("m_r", "kg", "rotor mass"),
-    ("R_r", "m", "rotor radius"),
-    ("e", "m", "unbalance eccentricity"),
-    ("phi", "rad", "unbalance phase"),
-    ("Omega", "rad/s", "rotor speed"),
-    ("m_b", "kg", "auxiliary bearing mass"),
-    ("c_b", "N s/m", "bearing mount damping"),
-    ("k_b", "N/m", "bearing mount stiffness"),
-    ("c_r", "m", "radial clearance to the auxiliary bearing"),
-    ("mu", "1", "friction coefficient"),
-    ("v_eps", "m/s", "slip speed over which the friction sign is smoothed"),
-    ("a_h", "N/m", "eq 3 coefficient A (contact.Hertz.a_coef)"),
-    ("b_h", "N", "eq 3 coefficient B (contact.Hertz.b_coef)"),
-    ("c_m", "m", "AMB air gap"),
-    ("k_m", "N m^2/V^2", "AMB force coefficient (eq 6)"),
-    ("k_f", "m^2/V^2", "AMB saturation coefficient (eq 6; saturation force k_m / k_f)"),
-    ("V_0", "V", "AMB bias voltage, the command clamp"),
-    ("dt", "s", "tick"),
-    ("n_sub", "1", "RK4 substeps per tick"),
-    ("pulse_t0", "s", "start of a base half-sine acceleration pulse"),
-    ("pulse_T", "s", "its duration (0: none)"),
-    ("pulse_ax", "m/s^2", "its peak acceleration along x"),
-    ("pulse_ay", "m/s^2", "its peak acceleration along y"),
-    ("R_b", "m", "auxiliary bearing radius"),
+    ("m_r", "kg", "rotor mass", "m_r"),
+    ("R_r", "m", "rotor radius", "R_r"),
+    ("e", "m", "unbalance eccentricity", "e"),
+    ("phi", "rad", "unbalance phase", "phi"),
+    ("Omega", "rad/s", "rotor speed", "Omega"),
+    ("m_b", "kg", "auxiliary bearing mass", "m_b"),
+    ("c_b", "N s/m", "bearing mount damping", "c_b"),
+    ("k_b", "N/m", "bearing mount stiffness", "k_b"),
+    ("c_r", "m", "radial clearance to the auxiliary bearing", "c_r"),
+    ("mu", "1", "friction coefficient", "mu"),
+    ("v_eps", "m/s", "slip speed over which the friction sign is smoothed", "bearing.slip_smoothing"),
+    ("a_h", "N/m", "eq 3 coefficient A (contact.Hertz.a_coef)", ""),
+    ("b_h", "N", "eq 3 coefficient B (contact.Hertz.b_coef)", ""),
+    ("c_m", "m", "AMB air gap", "c_m"),
+    ("k_m", "N m^2/V^2", "AMB force coefficient (eq 6)", "amb.k_m"),
+    ("k_f", "m^2/V^2", "AMB saturation coefficient (eq 6; saturation force k_m / k_f)", "amb.k_f"),
+    ("V_0", "V", "AMB bias voltage, the command clamp", "amb.bias_voltage"),
+    ("dt", "s", "tick", ""),
+    ("n_sub", "1", "RK4 substeps per tick", ""),
+    ("pulse_t0", "s", "start of a base half-sine acceleration pulse", ""),
+    ("pulse_T", "s", "its duration (0: none)", ""),
+    ("pulse_ax", "m/s^2", "its peak acceleration along x", ""),
+    ("pulse_ay", "m/s^2", "its peak acceleration along y", ""),
+    ("R_b", "m", "auxiliary bearing radius", "R_b"),
 )
 (M_R, R_R, ECC, PHI, OMEGA, M_B, C_B, K_B, C_R, MU, V_EPS, A_H, B_H,
  C_M, K_M, K_F, V_0, DT, N_SUB, PULSE_T0, PULSE_T, PULSE_AX, PULSE_AY, R_B) = range(len(PARAMETERS))

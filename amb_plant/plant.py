@@ -24,15 +24,15 @@ EPISODE_CAPACITY = 100_000
 
 
 def pack(cfg: Config) -> np.ndarray:
-    """The kernel's parameter vector for a Config (layout in amb_plant.kernel)."""
-    h = hertz_of(cfg)
+    """The kernel's parameter vector for a Config (layout.PARAMETERS): the slots it names a Config key for
+    copied, the others derived here (the pulse slots are set by ``Plant.pulse``)."""
     p = np.zeros(L.N_PARAMS)
-    p[L.M_R], p[L.R_R], p[L.ECC], p[L.PHI], p[L.OMEGA] = cfg["m_r"], cfg["R_r"], cfg["e"], cfg["phi"], cfg["Omega"]
-    p[L.M_B], p[L.C_B], p[L.K_B], p[L.C_R], p[L.MU] = cfg["m_b"], cfg["c_b"], cfg["k_b"], cfg["c_r"], cfg["mu"]
-    p[L.V_EPS], p[L.A_H], p[L.B_H] = cfg["bearing.slip_smoothing"], h.a_coef, h.b_coef
-    p[L.C_M], p[L.K_M], p[L.K_F], p[L.V_0] = cfg["c_m"], cfg["amb.k_m"], cfg["amb.k_f"], cfg["amb.bias_voltage"]
+    for i, (_, _, _, key) in enumerate(L.PARAMETERS):
+        if key:
+            p[i] = cfg[key]
+    h = hertz_of(cfg)
+    p[L.A_H], p[L.B_H] = h.a_coef, h.b_coef
     p[L.DT] = 1.0 / cfg["sim.rate_hz"]
-    p[L.R_B] = cfg["R_b"]
     p[L.N_SUB] = cfg["sim.substeps"] or auto_substeps(cfg)
     return p
 

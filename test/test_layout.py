@@ -8,7 +8,7 @@ from amb_plant import layout as L
 
 
 def check(table, constant_of):
-    for i, (name, unit, meaning) in enumerate(table):
+    for i, (name, unit, meaning, *_) in enumerate(table):
         assert getattr(L, constant_of(name)) == i, f"{constant_of(name)} is not row {i} ({name})"
         assert unit and meaning
 
@@ -25,3 +25,19 @@ def test_the_layouts_load_no_numba():
     code = "import sys, amb_plant.layout; print('numba' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "False"
+
+
+def test_pack_copies_every_configured_slot_and_derives_the_rest():
+    """Each slot with a Config key holds that key's value; the derived ones hold their own formulas."""
+    from amb_plant import Config
+    from amb_plant.contact import hertz_of
+    from amb_plant.plant import auto_substeps, pack
+
+    cfg = Config.load("config/case_study.yaml", [])
+    p = pack(cfg)
+    for i, (name, _, _, key) in enumerate(L.PARAMETERS):
+        if key:
+            assert p[i] == cfg[key], name
+    h = hertz_of(cfg)
+    assert (p[L.A_H], p[L.B_H], p[L.DT], p[L.N_SUB]) == (h.a_coef, h.b_coef, 1e-4, auto_substeps(cfg))
+    assert p[L.PULSE_T] == 0.0
