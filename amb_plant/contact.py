@@ -5,12 +5,24 @@ the half-length a depends on f_c (1). Writing y = f_c / B with B = pi E* l_b R_r
 
     y (2/3 - ln y) = d,     d = pi E* l_b (dr - c_r) / B,
 
-monotone increasing for y < exp(-1/3). It is solved for t = ln y, where it reads
-F(t) = t + ln(2/3 - t) - ln d = 0 with F increasing and concave, so every Newton iterate after the first
-lies below the root and the sequence rises monotonically to it (no safeguard needed). A cubic Hermite
-table of the root against ln d gives the start, and one Newton step polishes it to round-off. Beyond
-y = Y_CAP (f_c = 0.1 B, 181 kN for the case study, four times the paper's largest peak) the law
-is continued along its tangent, so that a wild state cannot reach the non-monotone branch.
+whose slope in y is -1/3 - ln y: the penetration rises with the force up to the turning point
+y = Y_TURN = exp(-1/3) (f_c = 0.7165 B, 1.299 MN for the case study, 29 times the paper's largest peak),
+where d = D_TURN = exp(-1/3) too, and falls beyond it. Eq 3 is solved as written over the whole monotone
+range 0 < d < D_TURN, for t = ln y, where it reads F(t) = t + ln(2/3 - t) - ln d = 0, F increasing and
+concave:
+
+- below y = Y_SPLIT = 0.1 (d < D_SPLIT), a cubic Hermite table of the root against ln d gives the start
+  and one Newton step on F polishes it to round-off (F concave: the step cannot overshoot the root);
+- from there to the turning point F' = w / (1 + w), w = -1/3 - t, vanishes, and the root has a square-root
+  branch in ln d. It is tabulated as w against r = sqrt(2 (-1/3 - ln d)), smooth through the turning point
+  (w - ln(1 + w) = r^2 / 2, w = r + r^2/3 + ... near r = 0), and one Newton step on
+  sqrt(2 (w - ln(1 + w))) = r, whose slope tends to 1 there, polishes it.
+
+The inversion is ill-conditioned near the turning point, intrinsically: a relative change eps of the
+penetration moves the force by eps (1 + w) / w, and at the turning point itself by sqrt(2 eps). Beyond
+it (d >= D_TURN) eq 3 has no monotone solution (its tangent there is vertical in f_c against dr - c_r),
+so the law is continued along the secant through the origin and the turning point, f_c = pi E* l_b
+(dr - c_r), continuous in value, increasing, and flagged where a run goes there (results.validity_flags).
 """
 
 from __future__ import annotations
@@ -21,9 +33,10 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-Y_CAP = 0.1
-_D_CAP = Y_CAP * (2.0 / 3.0 - math.log(Y_CAP))
-_T_CAP = math.log(Y_CAP)
+Y_TURN = math.exp(-1.0 / 3.0)  # y = f_c / B where d(dr - c_r)/d f_c = 0: the end of eq 3's monotone range
+D_TURN = Y_TURN                 # d there: Y_TURN (2/3 - ln Y_TURN) = Y_TURN (2/3 + 1/3)
+Y_SPLIT = 0.1                   # y where the table in ln d hands over to the one in r (module doc)
+_D_SPLIT = Y_SPLIT * (2.0 / 3.0 - math.log(Y_SPLIT))
 
 
 class Hertz(NamedTuple):
@@ -52,13 +65,13 @@ def hertz_of(cfg) -> Hertz:
 
 @njit(cache=True)
 def penetration(f_c: float, a_coef: float, b_coef: float) -> float:
-    """Eq 3 forwards: dr - c_r [m] for a normal force f_c [N] (tangent continuation beyond the cap)."""
+    """Eq 3 forwards: dr - c_r [m] for a normal force f_c [N]; beyond the turning point (f_c > Y_TURN B) the
+    secant continuation f_c / (pi E* l_b) of contact_force (module doc)."""
     if f_c <= 0.0:
         return 0.0
     y = f_c / b_coef
-    if y > Y_CAP:
-        slope = (-_T_CAP - 1.0 / 3.0) / a_coef
-        return _D_CAP * b_coef / a_coef + slope * (f_c - Y_CAP * b_coef)
+    if y > Y_TURN:
+        return f_c / a_coef
     return f_c / a_coef * (2.0 / 3.0 - math.log(y))
 
 
@@ -72,21 +85,59 @@ def _root_table(l_lo: float, l_hi: float, n: int) -> np.ndarray:
     return np.stack([t - ln_d, 1.0 / (2.0 / 3.0 - t - 1.0)], axis=1)
 
 
-# Cubic Hermite table of the root over the working range; one Newton step after it leaves an error of
-# about 0.01 x (1e-10)^2, far below round-off. Outside the table two fixed-point steps start Newton.
-_L_LO, _L_HI, _L_N = -60.0, math.log(_D_CAP), 2049
+def _turn_table(r_hi: float, n: int) -> np.ndarray:
+    """w = -1/3 - t and dw/dr = r (1 + w) / w (1 at r = 0) at n points of r = sqrt(2 (-1/3 - ln d)) in
+    [0, r_hi], w solved from w - ln(1 + w) = r^2 / 2 by Newton from above (convex: monotone, to round-off)."""
+    r = np.linspace(0.0, r_hi, n)
+    w = r + r * r  # above the root: w - ln(1 + w) > r^2 / 2 there
+    for _ in range(60):
+        pos = w > 0.0
+        step = (w - np.log1p(w) - 0.5 * r * r) * (1.0 + w) / np.where(pos, w, 1.0)
+        w = np.where(pos, w - step, 0.0)
+    slope = np.where(r > 0.0, r * (1.0 + w) / np.where(w > 0.0, w, 1.0), 1.0)
+    return np.stack([w, slope], axis=1)
+
+
+# Cubic Hermite table of the root below Y_SPLIT; one Newton step after it leaves an error of about
+# 0.01 x (1e-10)^2, far below round-off. Below the table two fixed-point steps start Newton.
+_L_LO, _L_HI, _L_N = -60.0, math.log(_D_SPLIT), 2049
 _L_STEP = (_L_HI - _L_LO) / (_L_N - 1)
 _TABLE = _root_table(_L_LO, _L_HI, _L_N)
+# From Y_SPLIT to the turning point, in r: the table alone is within 4e-15 of the root, the Newton step
+# leaves round-off (relative to the conditioning, module doc).
+_R_HI, _R_N = math.sqrt(2.0 * (-1.0 / 3.0 - _L_HI)), 513
+_R_STEP = _R_HI / (_R_N - 1)
+_TURN = _turn_table(_R_HI, _R_N)
+
+
+@njit(cache=True)
+def _upper_root(d: float) -> float:
+    """y for d in [D_SPLIT, D_TURN) by the table in r plus one Newton step; d itself beyond (the secant)."""
+    if d >= D_TURN:
+        return d
+    r = math.sqrt(2.0 * max(-1.0 / 3.0 - math.log(d), 0.0))
+    x = r / _R_STEP
+    i = min(int(x), _R_N - 2)
+    u = x - i
+    g0, d0, g1, d1 = _TURN[i, 0], _TURN[i, 1] * _R_STEP, _TURN[i + 1, 0], _TURN[i + 1, 1] * _R_STEP
+    u2 = u * u
+    u3 = u2 * u
+    w = (2 * u3 - 3 * u2 + 1) * g0 + (u3 - 2 * u2 + u) * d0 + (3 * u2 - 2 * u3) * g1 + (u3 - u2) * d1
+    if w > 0.0:
+        rho = math.sqrt(2.0 * (w - math.log1p(w)))
+        w = max(w - (rho - r) * (1.0 + w) * rho / w, 0.0)
+    return math.exp(-1.0 / 3.0 - w)
 
 
 @njit(cache=True)
 def contact_force(pen: float, a_coef: float, b_coef: float) -> float:
-    """Eq 3 inverted: normal force f_c [N] for a penetration pen = dr - c_r [m]; 0 when pen <= 0."""
+    """Eq 3 inverted: normal force f_c [N] for a penetration pen = dr - c_r [m]; 0 when pen <= 0, the secant
+    continuation pi E* l_b pen beyond the turning point (module doc)."""
     if pen <= 0.0:
         return 0.0
     d = a_coef * pen / b_coef
-    if d >= _D_CAP:
-        return b_coef * (Y_CAP + (d - _D_CAP) / (-_T_CAP - 1.0 / 3.0))
+    if d >= _D_SPLIT:
+        return b_coef * _upper_root(d)
     ln_d = math.log(d)
     x = (ln_d - _L_LO) / _L_STEP
     if x >= 0.0:

@@ -2,9 +2,10 @@
 
 The summary flags states the model does not describe: ``beyond_amb_clearance`` (the rotor went further
 from the centre than the magnetic bearing clearance c_m: a real rotor would hit the AMB stator, which the
-model lacks), ``beyond_contact_law`` (a force above contact.Y_CAP B, where eq 3 is continued along its
-tangent), and ``diverged_at_s`` (the kernel's divergence check, outcome "diverged"); each flag also
-gives one line in ``warnings``.
+model lacks), ``beyond_contact_law`` (a force above eq 3's turning point contact.Y_TURN B, 1.299 MN in the
+case study, beyond which the law is no longer monotone and is continued along its secant), and
+``diverged_at_s`` (the kernel's divergence check, outcome "diverged"); each flag also gives one line in
+``warnings``.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from . import layout as L
-from .contact import Y_CAP, hertz_of
+from .contact import Y_TURN, hertz_of
 from .events import DIVERGED, classify, episodes_as_dicts
 from .frames import SyncVector, synchronous_vector
 from .params import Config
@@ -120,8 +121,9 @@ def window_outcome(rows: np.ndarray, cfg: Config) -> str:
 
 
 def contact_law_limit(cfg: Config) -> float:
-    """Force [N] beyond which eq 3 is continued along its tangent (contact.Y_CAP B; 181 kN in the case study)."""
-    return Y_CAP * hertz_of(cfg).b_coef
+    """Force [N] where eq 3 turns (d(dr - c_r)/d f_c = 0 at f_c = exp(-1/3) B, contact.Y_TURN; 1.299 MN in the
+    case study): the end of its monotone range, beyond which it is continued along its secant."""
+    return Y_TURN * hertz_of(cfg).b_coef
 
 
 def summarize(cfg: Config, window: np.ndarray, *, peak: float, max_displacement: float, ticks: int,
@@ -173,8 +175,8 @@ def validity_flags(cfg: Config, peak: float, max_displacement: float) -> tuple[b
         lines.append(f"the rotor left the magnetic bearing clearance: max displacement {max_displacement:.4g} m "
                      f"> c_m = {c_m:g} m (the model has no stator contact)")
     if beyond_law:
-        lines.append(f"peak contact force {peak:.4g} N is beyond the contact law's valid range ({f_law:.4g} N;"
-                     " eq 3 continued along its tangent there)")
+        lines.append(f"peak contact force {peak:.4g} N is beyond the contact law's monotone range ({f_law:.4g} N, "
+                     "where eq 3 turns; continued along its secant f_c = pi E* l_b (dr - c_r) there)")
     return beyond_amb, beyond_law, lines
 
 

@@ -51,22 +51,28 @@ def test_dumps_writes_standard_json():
     assert json.loads(text) == {"a": None, "b": [None, None, 1.5], "c": None, "d": [0, 1]}
 
 
-def test_contact_law_limit_is_a_tenth_of_b():
-    # B = R_r R_b pi E* l_b / R* with R* = 4.005 m, E* = 1.154e11 Pa (test_contact's hand values): 1.813 MN
-    assert contact_law_limit(CFG) == pytest.approx(0.1 * 0.0445 * 0.045 * math.pi * 1.154e11 * 0.01 / 4.005, rel=1e-3)
+def test_contact_law_limit_is_eq3s_turning_point():
+    # B = R_r R_b pi E* l_b / R* with R* = 4.005 m, E* = 1.154e11 Pa (test_contact's hand values): 1.813 MN; eq 3's
+    # penetration f_c / (pi E* l_b) (2/3 - ln(f_c / B)) is largest where ln(f_c / B) = -1/3: 1.299 MN
+    b = 0.0445 * 0.045 * math.pi * 1.154e11 * 0.01 / 4.005
+    assert contact_law_limit(CFG) == pytest.approx(math.exp(-1 / 3) * b, rel=1e-3)
 
 
 def test_states_beyond_the_amb_clearance_and_the_contact_law_are_flagged():
-    """README: the k_b = 3e8 whirl settles 1.34 mm off centre (c_m = 0.8 mm) at 204 kN (law valid to 181 kN)."""
+    """README: the k_b = 3e8 whirl settles 1.33 mm off centre (c_m = 0.8 mm) at 204 kN: beyond the AMB clearance,
+    within eq 3's monotone range (to 1.299 MN; the law used to be flagged, and continued, from 181 kN)."""
     s = simulate(CFG.with_values({"k_b": 3e8})).summary()
-    assert s["beyond_amb_clearance"] and s["beyond_contact_law"]
-    assert len(s["warnings"]) == 2 and all("\n" not in w for w in s["warnings"])
+    assert s["beyond_amb_clearance"] and not s["beyond_contact_law"]
+    assert 181e3 < s["peak_contact_force_N"] < 1.299e6
+    assert len(s["warnings"]) == 1 and "\n" not in s["warnings"][0]
     case = simulate(CFG).summary()
     assert not case["beyond_amb_clearance"] and not case["beyond_contact_law"] and case["warnings"] == []
     # a 100 m/s shock: meganewtons, far beyond the law's range
     shock = CFG.with_values({"shock.kind": "velocity", "shock.time": 0.02, "shock.speed": 100.0,
                              "sim.duration": 0.04, "sim.window": 0.01})
-    assert simulate(shock).summary()["beyond_contact_law"]
+    s = simulate(shock).summary()
+    assert s["beyond_contact_law"] and s["peak_contact_force_N"] > 1.299e6
+    assert len(s["warnings"]) == 2 and all("\n" not in w for w in s["warnings"])
 
 
 def test_harmonic_compensation_runs_headless_as_the_python_law():
