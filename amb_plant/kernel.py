@@ -31,12 +31,13 @@ from numba import njit
 
 from amb_controller.pid import pid_update as _pid_update_py
 
+from . import bearings
 from .contact import contact_force
 from .layout import (  # the layouts of p, s, the monitor and the record rows
     A_H, B_H, C_B, C_M, C_R, DT, ECC, K_B, K_F, K_M, M_B, M_R, MON_COUNT, MON_DIVERGED, MON_IN, MON_LAST_END,
-    MON_MAX, MON_PEAK, MON_PEN, MON_SIZE, MON_T, MU, N_SUB, OMEGA, PHI, PULSE_AX, PULSE_AY, PULSE_T, PULSE_T0,
-    R_B, R_CONTACT, R_FC, R_FPEAK, R_R, R_T, R_VCX, R_VCY, R_VXB, R_VXR, R_VYB, R_VYR, R_XB, R_XR, R_YB, R_YR,
-    V_0, V_EPS, VXB, VXR, VYB, VYR, XB, XR, YB, YR,
+    MON_MAX, MON_PEAK, MON_PEN, MON_SIZE, MON_SLIP_PREV, MON_T, N_SUB, OMEGA, PHI, PULSE_AX, PULSE_AY, PULSE_T,
+    PULSE_T0, R_B, R_CONTACT, R_FC, R_FPEAK, R_R, R_RACE_SPEED, R_T, R_VCX, R_VCY, R_VXB, R_VXR, R_VYB, R_VYR, R_XB,
+    R_XR, R_YB, R_YR, RACE_SPEED, V_0, VXB, VXR, VYB, VYR, XB, XR, YB, YR,
 )
 from .magnetic import amb_force
 
@@ -47,14 +48,16 @@ def new_monitor() -> np.ndarray:
     mon = np.zeros(MON_SIZE)
     mon[MON_LAST_END] = np.nan
     mon[MON_DIVERGED] = np.nan
+    mon[MON_SLIP_PREV] = np.nan
     return mon
 
 
 @njit(cache=True, inline="always")
-def derivs(t, xr, yr, vxr, vyr, xb, yb, vxb, vyb, vcx, vcy, cu, su, p):
+def derivs(t, xr, yr, vxr, vyr, xb, yb, vxb, vyb, vcx, vcy, cu, su, p, slide_sign, hold):
     """Time derivatives of the state (eq 7) plus the normal force f_c [N] and the penetration [m].
 
-    cu, su: cos and sin of the unbalance angle Omega t + phi at time t (the caller rotates them).
+    cu, su: cos and sin of the unbalance angle Omega t + phi at time t (the caller rotates them);
+    slide_sign, hold: the bearing model's friction state over the substep (bearings.before_substep).
     """
     dx = xr - xb
     dy = yr - yb
@@ -68,7 +71,7 @@ def derivs(t, xr, yr, vxr, vyr, xb, yb, vxb, vyb, vcx, vcy, cu, su, p):
         nx = dx / dr
         ny = dy / dr
         slip = -(vxr - vxb) * ny + (vyr - vyb) * nx + p[OMEGA] * p[R_R]
-        ff = p[MU] * fc * slip / math.sqrt(slip * slip + p[V_EPS] * p[V_EPS])
+        ff = bearings.friction(fc, slip, slide_sign, hold, p)
         fx = -fc * nx + ff * ny
         fy = -fc * ny - ff * nx
     unb = p[M_R] * p[ECC] * p[OMEGA] * p[OMEGA]
@@ -85,6 +88,19 @@ def derivs(t, xr, yr, vxr, vyr, xb, yb, vxb, vyb, vcx, vcy, cu, su, p):
     axb = (-fx - p[C_B] * vxb - p[K_B] * xb) / p[M_B] - bx
     ayb = (-fy - p[C_B] * vyb - p[K_B] * yb) / p[M_B] - by
     return vxr, vyr, axr, ayr, vxb, vyb, axb, ayb, fc, pen
+
+
+@njit(cache=True, inline="always")
+def surface(xr, yr, vxr, vyr, xb, yb, vxb, vyb, p):
+    """Normal force f_c [N] (0 out of contact) and the rotor's surface speed over the stationary bearing at
+    the contact point [m/s], (v_r - v_b).t + Omega R_r, in a state."""
+    dx = xr - xb
+    dy = yr - yb
+    dr = math.sqrt(dx * dx + dy * dy)
+    pen = dr - p[C_R]
+    if pen <= 0.0:
+        return 0.0, p[OMEGA] * p[R_R]
+    return contact_force(pen, p[A_H], p[B_H]), (-(vxr - vxb) * dy + (vyr - vyb) * dx) / dr + p[OMEGA] * p[R_R]
 
 
 @njit(cache=True)
@@ -147,7 +163,9 @@ def advance(t, s, vcx, vcy, p, mon, episodes):
         ti = t + i * h
         cm, sm = c0 * ch - s0 * sh, s0 * ch + c0 * sh
         c1, s1 = cm * ch - sm * sh, sm * ch + cm * sh
-        a1 = derivs(ti, xr, yr, vxr, vyr, xb, yb, vxb, vyb, vcx, vcy, c0, s0, p)
+        fc0, v0 = surface(xr, yr, vxr, vyr, xb, yb, vxb, vyb, p)
+        sgn, hold = bearings.before_substep(s, fc0, v0, h, p, mon)
+        a1 = derivs(ti, xr, yr, vxr, vyr, xb, yb, vxb, vyb, vcx, vcy, c0, s0, p, sgn, hold)
         fc, pen = a1[8], a1[9]
         if pen > 0.0:
             inside += 1
@@ -169,11 +187,11 @@ def advance(t, s, vcx, vcy, p, mon, episodes):
         t_prev = ti
         q = 0.5 * h
         a2 = derivs(ti + q, xr + q * a1[0], yr + q * a1[1], vxr + q * a1[2], vyr + q * a1[3],
-                    xb + q * a1[4], yb + q * a1[5], vxb + q * a1[6], vyb + q * a1[7], vcx, vcy, cm, sm, p)
+                    xb + q * a1[4], yb + q * a1[5], vxb + q * a1[6], vyb + q * a1[7], vcx, vcy, cm, sm, p, sgn, hold)
         a3 = derivs(ti + q, xr + q * a2[0], yr + q * a2[1], vxr + q * a2[2], vyr + q * a2[3],
-                    xb + q * a2[4], yb + q * a2[5], vxb + q * a2[6], vyb + q * a2[7], vcx, vcy, cm, sm, p)
+                    xb + q * a2[4], yb + q * a2[5], vxb + q * a2[6], vyb + q * a2[7], vcx, vcy, cm, sm, p, sgn, hold)
         a4 = derivs(ti + h, xr + h * a3[0], yr + h * a3[1], vxr + h * a3[2], vyr + h * a3[3],
-                    xb + h * a3[4], yb + h * a3[5], vxb + h * a3[6], vyb + h * a3[7], vcx, vcy, c1, s1, p)
+                    xb + h * a3[4], yb + h * a3[5], vxb + h * a3[6], vyb + h * a3[7], vcx, vcy, c1, s1, p, sgn, hold)
         c0, s0 = c1, s1
         w = h / 6.0
         xr += w * (a1[0] + 2.0 * a2[0] + 2.0 * a3[0] + a4[0])
@@ -211,6 +229,7 @@ def record_sample(row, t, s, p):
     row[R_VXB] = s[VXB]
     row[R_VYB] = s[VYB]
     row[R_FC] = state_force(s, p)
+    row[R_RACE_SPEED] = s[RACE_SPEED]
 
 
 @njit(cache=True)

@@ -34,17 +34,23 @@ PARAMETERS = (
     ("pulse_ax", "m/s^2", "its peak acceleration along x", ""),
     ("pulse_ay", "m/s^2", "its peak acceleration along y", ""),
     ("R_b", "m", "auxiliary bearing radius", "R_b"),
+    ("model", "1", "bearing model, an index of bearings.MODELS", ""),
+    ("J_i", "kg m^2", "rolling model: inner race inertia", "bearing.race_inertia"),
+    ("T_0", "N m", "rolling model: race drag torque, Coulomb part", "bearing.race_drag_torque"),
+    ("c_d", "N m s", "rolling model: race drag torque per unit speed", "bearing.race_drag_damping"),
 )
 (M_R, R_R, ECC, PHI, OMEGA, M_B, C_B, K_B, C_R, MU, V_EPS, A_H, B_H,
- C_M, K_M, K_F, V_0, DT, N_SUB, PULSE_T0, PULSE_T, PULSE_AX, PULSE_AY, R_B) = range(len(PARAMETERS))
+ C_M, K_M, K_F, V_0, DT, N_SUB, PULSE_T0, PULSE_T, PULSE_AX, PULSE_AY, R_B, MODEL, J_I, T_0, C_D) = range(len(PARAMETERS))
 N_PARAMS = len(PARAMETERS)
 
 # state vector s (fixed frame, relative to the housing)
 STATE = (
     ("x_r", "m", "rotor x"), ("y_r", "m", "rotor y"), ("vx_r", "m/s", "rotor vx"), ("vy_r", "m/s", "rotor vy"),
     ("x_b", "m", "bearing x"), ("y_b", "m", "bearing y"), ("vx_b", "m/s", "bearing vx"), ("vy_b", "m/s", "bearing vy"),
+    ("race_angle", "rad", "rolling model: inner race angle"), ("race_speed", "rad/s", "rolling model: omega_i"),
 )
-XR, YR, VXR, VYR, XB, YB, VXB, VYB = range(len(STATE))
+XR, YR, VXR, VYR, XB, YB, VXB, VYB, RACE_ANGLE, RACE_SPEED = range(len(STATE))
+STATE_SIZE = len(STATE)
 
 # contact monitor
 MONITOR = (
@@ -56,8 +62,12 @@ MONITOR = (
     ("last_end", "s", "end time of the last finished episode (nan: none)"),
     ("max", "N", "largest force so far"),
     ("diverged", "s", "time the state diverged (nan: it has not)"),
+    ("friction_work", "J", "work of the friction in slip so far"),
+    ("stuck", "1", "rolling model: the race rolls with the rotor"),
+    ("slip_prev", "m/s", "rotor surface speed at the contact point, last substep (nan: none yet)"),
 )
-MON_IN, MON_PEN, MON_T, MON_COUNT, MON_PEAK, MON_LAST_END, MON_MAX, MON_DIVERGED = range(len(MONITOR))
+(MON_IN, MON_PEN, MON_T, MON_COUNT, MON_PEAK, MON_LAST_END, MON_MAX, MON_DIVERGED, MON_FRICTION_WORK, MON_STUCK,
+ MON_SLIP_PREV) = range(len(MONITOR))
 MON_SIZE = len(MONITOR)
 
 # record columns: one row per tick, sampled at the tick's start unless noted
@@ -70,7 +80,9 @@ RECORD = (
     ("v_cx", "V", "control voltage held during the tick, x"), ("v_cy", "V", "the same, y"),
     ("contact", "1", "share of the tick in contact"),
     ("vx_b", "m/s", "bearing vx"), ("vy_b", "m/s", "bearing vy"),
+    ("race_speed", "rad/s", "rolling model: inner race speed omega_i (0 for the bush)"),
 )
-(R_T, R_XR, R_YR, R_VXR, R_VYR, R_XB, R_YB, R_FC, R_FPEAK, R_VCX, R_VCY, R_CONTACT, R_VXB, R_VYB) = range(len(RECORD))
+(R_T, R_XR, R_YR, R_VXR, R_VYR, R_XB, R_YB, R_FC, R_FPEAK, R_VCX, R_VCY, R_CONTACT, R_VXB, R_VYB,
+ R_RACE_SPEED) = range(len(RECORD))
 REC_COLUMNS = tuple(name for name, _, _ in RECORD)
 REC_UNITS = tuple(unit for _, unit, _ in RECORD)

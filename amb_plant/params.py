@@ -60,7 +60,8 @@ class Param:
         name = self.key + (f" ({self.symbol})" if self.symbol else "")
         if self.choices:
             if value not in self.choices:
-                raise ParameterError(f"{name} = {value!r} is not allowed: {self.range_text()}")
+                hint = " (YAML reads off, on, yes and no as booleans: quote the word)" * isinstance(value, bool)
+                raise ParameterError(f"{name} = {value!r} is not allowed: {self.range_text()}{hint}")
             return value
         if self.kind is bool:
             if isinstance(value, bool) or value in (0, 1):
@@ -122,6 +123,16 @@ SCHEMA: tuple[Param, ...] = (
     P("bearing.diffusivity", 8.9e-6, "m^2/s", hi=1.0, doc="bearing thermal diffusivity", symbol="kappa_b", **_POS),
     P("bearing.clearance", 5.0e-4, "m", hi=0.1, doc="rotor/auxiliary bearing radial clearance", symbol="c_r", **_POS),
     P("bearing.friction", 0.1, "", lo=0.0, hi=2.0, doc="Coulomb friction coefficient", symbol="mu"),
+    P("bearing.model", "bush", "", kind=str, choices=("bush", "rolling"),
+      doc="auxiliary bearing: a non-rotating bush (the paper's), or a rolling-element bearing whose inner race "
+          "the contact friction spins up (amb_plant.bearings)"),
+    P("bearing.race_inertia", 2.65e-4, "kg m^2", hi=10.0, symbol="J_i", **_POS,
+      doc="rolling: inner race inertia (0.117 kg steel ring of radii 45-50 mm, 10 mm wide)"),
+    P("bearing.race_drag_torque", 0.0, "N m", lo=0.0, hi=1e3, symbol="T_0",
+      doc="rolling: race drag torque, Coulomb part T_0 sign(omega_i)"),
+    P("bearing.race_drag_damping", 0.0, "N m s", lo=0.0, hi=1e3, symbol="c_d",
+      doc="rolling: race drag torque per unit speed, c_d omega_i"),
+    P("bearing.race_speed", 0.0, "rad/s", lo=-1e6, hi=1e6, symbol="omega_i0", doc="rolling: initial race speed"),
     P("bearing.slip_smoothing", 1.0e-3, "m/s", hi=10.0, doc="slip speed below which the friction sign is smoothed",
       **_POS),
     # magnetic bearing, eq 6 (constants chosen here: see docs/linearisation.md)
@@ -259,11 +270,25 @@ class Config(Mapping[str, Any]):
             key, sep, text = item.partition("=")
             if not sep:
                 raise ParameterError(f"--set {item!r} must look like key=value")
+            spec = resolve(key.strip())
             try:
-                values[resolve(key.strip()).key] = yaml.safe_load(text)
+                values[spec.key] = _parse_value(spec, text)
             except yaml.YAMLError as exc:
                 raise ParameterError(f"--set {item!r}: the value is not valid YAML: {_one_line(exc)}") from None
         return cls(values)
+
+
+def _parse_value(spec: Param, text: str) -> Any:
+    """A --set value for ``spec``: text for a text setting (YAML would read ``off`` as false), a number as
+    Python reads it (YAML 1.1 reads ``1e-13``, without a dot, as text), anything else as YAML."""
+    if spec.kind is str:
+        return text.strip().strip("'\"")
+    if spec.kind in (int, float):
+        try:
+            return spec.kind(text)
+        except ValueError:
+            pass
+    return yaml.safe_load(text)
 
 
 def _one_line(exc: Exception) -> str:

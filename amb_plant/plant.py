@@ -15,6 +15,7 @@ import numpy as np
 from . import kernel as K
 from . import layout as L
 from . import messages as M
+from .bearings import MODELS
 from .contact import hertz_of
 from .magnetic import linearise
 from .params import Config
@@ -32,6 +33,7 @@ def pack(cfg: Config) -> np.ndarray:
             p[i] = cfg[key]
     h = hertz_of(cfg)
     p[L.A_H], p[L.B_H] = h.a_coef, h.b_coef
+    p[L.MODEL] = MODELS.index(cfg["bearing.model"])
     p[L.DT] = 1.0 / cfg["sim.rate_hz"]
     p[L.N_SUB] = cfg["sim.substeps"] or auto_substeps(cfg)
     return p
@@ -89,7 +91,9 @@ class Plant:
         c = self.cfg
         beta = math.radians(c["beta"])
         v = c["V"]
-        self.state = np.array([c["x_r0"], c["y_r0"], v * math.cos(beta), v * math.sin(beta), 0, 0, 0, 0], float)
+        self.state = np.zeros(L.STATE_SIZE)
+        self.state[[L.XR, L.YR, L.VXR, L.VYR]] = c["x_r0"], c["y_r0"], v * math.cos(beta), v * math.sin(beta)
+        self.state[L.RACE_SPEED] = c["bearing.race_speed"]
         self.tick = 0
         self.monitor = K.new_monitor()
         self.episodes[:] = np.nan

@@ -15,9 +15,10 @@ def check(table, constant_of):
 
 def test_each_constant_indexes_its_own_row():
     check(L.PARAMETERS, lambda n: {"e": "ECC"}.get(n, n.upper()))
-    check(L.STATE, lambda n: n.replace("_", "").upper())
+    race = {"race_angle": "RACE_ANGLE", "race_speed": "RACE_SPEED"}
+    check(L.STATE, lambda n: race.get(n, n.replace("_", "").upper()))
     check(L.MONITOR, lambda n: "MON_" + n.upper())
-    check(L.RECORD, lambda n: "R_" + n.replace("_", "").upper())
+    check(L.RECORD, lambda n: "R_" + race.get(n, n.replace("_", "").upper()))
     assert (L.N_PARAMS, L.MON_SIZE, len(L.REC_COLUMNS)) == (len(L.PARAMETERS), len(L.MONITOR), len(L.RECORD))
 
 

@@ -82,3 +82,15 @@ def test_window_longer_than_the_run_is_clamped_with_a_note():
     longer = cfg.with_values({"sim.duration": 1.0})  # the asked window comes back once it fits
     assert longer["sim.window"] == 0.1 and longer.notes == ()
     assert Config.load(CASE).notes == ()
+
+
+def test_set_values_are_read_for_their_setting():
+    """--set controller.law=off names the law (YAML alone would read a boolean), and 1e-13 is a number
+    (YAML 1.1 reads it as text); a YAML file's unquoted off gets a hint."""
+    from amb_plant.params import Config, ParameterError
+
+    assert Config.load(None, ["controller.law=off"])["controller.law"] == "off"
+    with pytest.raises(ParameterError, match=r"sensor.quantum = 1e-13 is out of range"):
+        Config.load(None, ["sensor.quantum=1e-13"])
+    with pytest.raises(ParameterError, match="quote the word"):
+        Config({"controller.law": False})

@@ -68,3 +68,21 @@ def test_a_reversed_rotor_spins_the_race_the_other_way():
     np.testing.assert_allclose(backward.omega, -forward.omega, rtol=1e-12)
     assert backward.t90 == pytest.approx(forward.t90, rel=1e-12)
     np.testing.assert_allclose(backward.work, forward.work, rtol=1e-12)
+
+
+def test_a_full_run_pressed_against_the_bearing_spins_the_race_up_at_the_hand_rate():
+    """The kernel with bearing.model = rolling: amplifiers off, the AMB's bias pulls the rotor into the
+    bearing; the race reaches 90 % of the rolling speed after 0.9 omega J_i / (mu f_c R_b), with f_c the
+    run's mean normal force over the spin-up (within 5 %), and the record carries the race speed."""
+    from amb_plant import Config, simulate
+    from amb_plant import layout as L
+
+    cfg = Config.load("config/case_study.yaml", ["bearing.model=rolling", "controller.law=off", "initial.speed=0",
+                                                 "rotor.eccentricity=0", "sim.duration=0.1", "sim.window=0.05"])
+    rec = simulate(cfg).rec
+    omega, f_c, t = rec[:, L.R_RACE_SPEED], rec[:, L.R_FC], rec[:, L.R_T]
+    rolling = cfg["Omega"] * cfg["R_r"] / cfg["R_b"]
+    on, k90 = int(np.argmax(f_c > 0)), int(np.argmax(omega >= 0.9 * rolling))
+    assert 0 < on < k90 and np.all(omega[:on] == 0.0)
+    hand = 0.9 * rolling * cfg["J_i"] / (cfg["mu"] * f_c[on:k90].mean() * cfg["R_b"])
+    assert t[k90] - t[on] == pytest.approx(hand, rel=0.05)
