@@ -188,7 +188,7 @@ class TouchdownStream:
                 return
             end_k = self.last_k + 1
         angle = math.atan2(self.win_v / self.win_n, self.win_u / self.win_n)
-        self.lag_over_time.append((end_k * self.dt, phase_lag_deg(self.phi, angle)))
+        self.lag_over_time.append((end_k * self.dt, phase_lag_deg(self.phi, angle, self.omega)))
 
     # ------------------------------------------------------------------ results
     def finish(self) -> None:
