@@ -196,6 +196,11 @@ class Plant:
         return int(self.monitor[L.MON_COUNT])
 
     @property
+    def friction_energy(self) -> float:
+        """Work of the friction in slip since reset [J] (the bearing model's, bearings.before_substep)."""
+        return float(self.monitor[L.MON_FRICTION_WORK])
+
+    @property
     def peak_force(self) -> float:
         """Largest normal force since reset [N]."""
         return float(self.monitor[L.MON_MAX])

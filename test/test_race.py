@@ -86,3 +86,17 @@ def test_a_full_run_pressed_against_the_bearing_spins_the_race_up_at_the_hand_ra
     assert 0 < on < k90 and np.all(omega[:on] == 0.0)
     hand = 0.9 * rolling * cfg["J_i"] / (cfg["mu"] * f_c[on:k90].mean() * cfg["R_b"])
     assert t[k90] - t[on] == pytest.approx(hand, rel=0.05)
+
+
+def test_the_rolling_case_study_converges_with_the_substep():
+    """The race is advanced once per substep with its friction held (first order): halving the substep
+    moves the peak and steady forces of the rolling case study (beta = -135, the one that moves most)
+    by less than 0.5 %, as the bush's."""
+    from amb_plant import Config, simulate
+    from amb_plant.plant import auto_substeps
+
+    base = Config.load("config/case_study.yaml", ["beta=-135", "bearing.model=rolling"])
+    n = auto_substeps(base)
+    coarse, fine = (simulate(base.with_values({"sim.substeps": m})).summary() for m in (n, 2 * n))
+    for key in ("peak_contact_force_N", "steady_contact_force_N"):
+        assert fine[key] == pytest.approx(coarse[key], rel=0.005)
