@@ -138,7 +138,7 @@ class ControllerNode(Node):
         sync = Vector3Stamped()
         sync.header.stamp = stamp
         sync.vector.x, sync.vector.y = c.real, c.imag
-        sync.vector.z = phase_lag_deg(cfg["phi"], math.atan2(c.imag, c.real))
+        sync.vector.z = phase_lag_deg(cfg["phi"], math.atan2(c.imag, c.real), cfg["Omega"])
         self.pub_sync.publish(sync)
         harm = Vector3Stamped()
         harm.header.stamp = stamp
