@@ -20,6 +20,9 @@ Relation to ``SimResult.summary()`` for the same run, recorded at every tick:
   case study), and every kernel episode lies inside one of these, its onset at most one substep before.
   start_s is the start of the first tick in contact, end_s the end of the last one (None if ongoing).
 - in_contact_at_end: the last tick is in contact for all of it, or contact began during it.
+- stator_contact, stator_contact_time_s: the first amb/state sample at c_m or beyond, its time interpolated
+  from the sample before as results.stator_crossing does on the record (the same number when amb/state has
+  every tick; between the samples kept otherwise).
 - wall_time_s and realtime_factor: a bag holds logical time only, so both are NaN (null in JSON).
 """
 
@@ -40,7 +43,7 @@ from .bag import BagError, BagReader, stamp_of
 from .events import classify
 from .frames import phase_lag_deg, synchronous_vector
 from .params import BY_KEY, Config, ParameterError, resolve
-from .results import validity_flags
+from .results import crossing_time, validity_flags
 
 DEFAULT_CONFIG = Path(__file__).resolve().parent.parent / "config" / "case_study.yaml"
 TRACE_POINTS = 20000  # bound on the figure trace (buckets)
@@ -91,6 +94,8 @@ class TouchdownStream:
         self.n_contact = self.n_state = 0
         self.peak = -math.inf
         self.max_disp = -math.inf
+        self.c_m = float(cfg["c_m"])
+        self.stator_t = math.nan  # first time [s] the rotor reached c_m
         self.first_k: int | None = None
         self.last_k = -1
         # episodes
@@ -164,6 +169,8 @@ class TouchdownStream:
         r = math.hypot(x_r, y_r)
         if r > self.max_disp:
             self.max_disp = r
+            if r >= self.c_m and self.stator_t != self.stator_t:  # the first sample at the stator (nan: none yet)
+                self._stator(k, r)
         if k > self.last_k:
             self.last_k = k
         t = k * self.dt
@@ -178,6 +185,14 @@ class TouchdownStream:
         i = self._bucket(k)
         if math.isnan(self.tr_txy[i, 0]):
             self.tr_txy[i] = (t, x_r, y_r)
+
+    def _stator(self, k: int, r: float) -> None:
+        """The rotor reached c_m at the state sample of tick k (just stored): the crossing time from the one before."""
+        t0 = r0 = math.nan
+        if self.n_state >= 2:
+            j = (self.n_state - 2) % len(self.s_k)
+            t0, r0 = self.s_k[j] * self.dt, math.hypot(self.s_pos[j, 0], self.s_pos[j, 1])
+        self.stator_t = crossing_time(t0, r0, k * self.dt, r, self.c_m)
 
     def _emit_window(self, final: bool = False) -> None:
         if self.win_index is None or self.win_n == 0:
@@ -250,10 +265,10 @@ class TouchdownStream:
         """``amb sim``'s flags from the run-wide peak force and displacement, with a warning line each;
         a bag records neither how the run ended nor a divergence time (``end``, ``diverged_at_s`` None)."""
         # no state or contact messages: no displacement or force to flag
-        beyond_amb, beyond_law, warnings = validity_flags(self.cfg, self.peak if self.n_contact else 0.0,
-                                                          self.max_disp if self.n_state else 0.0)
-        return {"diverged_at_s": None, "beyond_amb_clearance": beyond_amb, "beyond_contact_law": beyond_law,
-                "warnings": warnings, "end": None, "controller_law": self.cfg["controller.law"]}
+        flags, warnings = validity_flags(self.cfg, self.peak if self.n_contact else 0.0,
+                                         self.max_disp if self.n_state else 0.0, self.stator_t)
+        return {"diverged_at_s": None, **flags, "warnings": warnings, "end": None,
+                "controller_law": self.cfg["controller.law"]}
 
 
 class BagAnalysis:
@@ -314,7 +329,8 @@ class BagAnalysis:
         c = self.cfg
         t, x, y, f = self.trace()
         fig = touchdown_figure(t, x, y, f, omega=c["Omega"], phi=c["phi"], eccentricity=c["e"], c_r=c["c_r"],
-                               c_m=c["c_m"], window=c["sim.window"], title=title or self.name)
+                               c_m=c["c_m"], window=c["sim.window"], title=title or self.name,
+                               stator_time=self._summary["stator_contact_time_s"])
         if path is None:
             return fig
         save(fig, path)
@@ -520,7 +536,8 @@ REPORT_COLUMNS = (("outcome", "outcome", None), ("peak [kN]", "peak_contact_forc
                   ("steady [kN]", "steady_contact_force_N", 1e-3), ("episodes", "contact_episodes", None),
                   ("in contact at end", "in_contact_at_end", None), ("lag [deg]", "phase_lag_deg", 1.0),
                   ("orbit radius [mm]", "orbit_radius_m", 1e3), ("sync amplitude [mm]", "sync_amplitude_m", 1e3),
-                  ("max displacement [mm]", "max_displacement_m", 1e3), ("ticks", "ticks", None),
+                  ("max displacement [mm]", "max_displacement_m", 1e3),
+                  ("stator contact at [s]", "stator_contact_time_s", 1.0), ("ticks", "ticks", None),
                   ("time [s]", "sim_time_s", 1.0))
 
 
@@ -532,7 +549,8 @@ def report_markdown(analyses, names, labels, figures, flash) -> str:
         cells = []
         for _, key, scale in REPORT_COLUMNS:
             v = s[key]
-            cells.append("n/a" if isinstance(v, float) and not math.isfinite(v)
+            cells.append("never" if v is None and key == "stator_contact_time_s"
+                         else "n/a" if v is None or isinstance(v, float) and not math.isfinite(v)
                          else f"{v * scale:.4g}" if scale is not None else str(v))
         lines.append(f"| [{name}]({name}.json) | {label} | " + " | ".join(cells) + " |")
     lines += ["", "wall time is not recorded in a bag (logical time only): see each bag's JSON for its episodes "
@@ -567,9 +585,10 @@ def cmd_analyze(args) -> int:
         print(json.dumps(result))
         return 0
     rows = [(name, d["summary"]) for name, d in result["bags"].items()]
-    head = ("bag", "outcome", "peak kN", "steady kN", "episodes", "lag deg", "radius mm", "ticks")
+    head = ("bag", "outcome", "peak kN", "steady kN", "episodes", "lag deg", "radius mm", "stator ms", "ticks")
     table = [head] + [(n, s["outcome"], _num(s["peak_contact_force_N"], 1e-3), _num(s["steady_contact_force_N"], 1e-3),
                        str(s["contact_episodes"]), _num(s["phase_lag_deg"]), _num(s["orbit_radius_m"], 1e3),
+                       _num(s["stator_contact_time_s"], 1e3) if s["stator_contact"] else "never",
                        str(s["ticks"])) for n, s in rows]
     widths = [max(len(r[i]) for r in table) for i in range(len(head))]
     for r in table:

@@ -1,4 +1,12 @@
-"""Contact episodes and the outcome of a touchdown run."""
+"""Contact episodes and the outcome of a touchdown run.
+
+The outcome is the motion over the end window. Stator contact (the rotor at the magnetic bearing clearance
+c_m, which a real machine would meet before the whirls found here settle) is not one of the outcomes: it
+happens during the run, and what the motion became afterwards (a backward whirl, say) is what this model,
+which has no stator, computes. It is reported next to the outcome by results.validity_flags as
+``stator_contact`` and ``stator_contact_time_s``, so that a run's outcome keeps its meaning in the outcome
+map (sweep) and the live status of the plant node.
+"""
 
 from __future__ import annotations
 

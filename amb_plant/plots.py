@@ -39,11 +39,13 @@ def orbit_limit(x, y, c_m: float) -> float:
 
 
 def touchdown_figure(t, x, y, f_c, *, omega: float, phi: float, eccentricity: float, c_r: float, c_m: float,
-                     window: float, title: str = "") -> Figure:
+                     window: float, title: str = "", stator_time: float | None = None) -> Figure:
     """Figures 2/3: (a) fixed-frame orbit with the c_r and c_m circles, (b) rotating-frame orbit (eq 9)
     with the unbalance vector and the steady synchronous response vector, (c) contact force vs time.
     t [s], x, y [m] (rotor), f_c [N]; omega [rad/s], phi [rad], eccentricity, c_r, c_m [m], window [s]
-    (the end window of the response vector). The orbit axes span orbit_limit(x, y, c_m)."""
+    (the end window of the response vector). The orbit axes span orbit_limit(x, y, c_m). stator_time [s]:
+    when the rotor first reached c_m (results.stator_crossing; None or nan: never), marked on the c_m
+    circle in (a), at the orbit's direction then, and as a vertical line in (c)."""
     t, x, y, f_c = map(np.asarray, (t, x, y, f_c))
     fig, (ax_a, ax_b, ax_c) = subplots(1, 3, figsize=(15, 4.8), gridspec_kw={"width_ratios": [1, 1, 1.6]})
     circle = np.linspace(0, 2 * math.pi, 361)
@@ -56,6 +58,14 @@ def touchdown_figure(t, x, y, f_c, *, omega: float, phi: float, eccentricity: fl
         ax.set_ylim(-lim, lim)
     ax_a.plot(x * MM, y * MM, lw=0.6)
     ax_a.set(xlabel="x_r [mm]", ylabel="y_r [mm]", title="(a) fixed frame")
+    t_s = math.nan if stator_time is None else float(stator_time)
+    stator = math.isfinite(t_s) and len(t) > 0
+    if stator:
+        where = math.atan2(np.interp(t_s, t, y), np.interp(t_s, t, x))
+        label = f"stator contact, t = {t_s * 1e3:.4g} ms"
+        ax_a.plot([c_m * MM * math.cos(where)], [c_m * MM * math.sin(where)], "X", color="C3", ms=9, mec="k",
+                  label=label, zorder=5)
+        ax_a.legend(loc="lower left", fontsize=7)
     u, v = to_rotating(t, x, y, omega)
     ax_b.plot(u * MM, v * MM, lw=0.6, color="C1")
     end = t >= t[-1] - window
@@ -68,6 +78,9 @@ def touchdown_figure(t, x, y, f_c, *, omega: float, phi: float, eccentricity: fl
     ax_b.set(xlabel="u_r [mm]", ylabel="v_r [mm]", title="(b) rotating frame")
     ax_b.legend(loc="lower left", fontsize=7)
     ax_c.plot(t, f_c / 1e3, lw=0.7)
+    if stator:
+        ax_c.axvline(t_s, color="C3", ls="--", lw=1, label=label)
+        ax_c.legend(loc="upper right", fontsize=7)
     ax_c.set(xlabel="t [s]", ylabel="contact force f_c [kN]", title="(c) contact force")
     ax_c.grid(alpha=0.3)
     if title:

@@ -1,11 +1,14 @@
 """SimResult: the time series of a run, its summary in the JSON keys of ``amb sim``, and its figures.
 
-The summary flags states the model does not describe: ``beyond_amb_clearance`` (the rotor went further
-from the centre than the magnetic bearing clearance c_m: a real rotor would hit the AMB stator, which the
-model lacks), ``beyond_contact_law`` (a force above eq 3's turning point contact.Y_TURN B, 1.299 MN in the
-case study, beyond which the law is no longer monotone and is continued along its secant), and
-``diverged_at_s`` (the kernel's divergence check, outcome "diverged"); each flag also gives one line in
-``warnings``.
+The summary flags states the model does not describe: ``stator_contact`` (the rotor reached the magnetic
+bearing clearance c_m from the centre: a real rotor would strike the AMB stator there, which the model
+lacks) with ``stator_contact_time_s``, the first time |r| >= c_m (interpolated between the record's ticks;
+None if never; ``beyond_amb_clearance`` is the same flag under its older name), ``beyond_contact_law`` (a
+force above eq 3's turning point contact.Y_TURN B, 1.299 MN in the case study, beyond which the law is no
+longer monotone and is continued along its secant), and ``diverged_at_s`` (the kernel's divergence check,
+outcome "diverged"); each flag also gives one line in ``warnings``. Stator contact is not an outcome
+(events.OUTCOMES): ``outcome`` stays the end window's motion, that of a machine without a stator after
+``stator_contact_time_s``.
 """
 
 from __future__ import annotations
@@ -75,9 +78,16 @@ class SimResult:
         else:
             out = summarize(self.cfg, self.rec[self.end_window()], peak=float(np.max(self["f_peak"], initial=0.0)),
                             max_displacement=float(np.max(np.hypot(self["x_r"], self["y_r"]), initial=0.0)),
-                            ticks=self.ticks, episode_count=run[0], in_contact_at_end=run[1], wall_time_s=run[2],
-                            diverged_at=self.diverged_at, notes=self.notes)
+                            stator_time=self.stator_contact_time(), ticks=self.ticks, episode_count=run[0],
+                            in_contact_at_end=run[1], wall_time_s=run[2], diverged_at=self.diverged_at,
+                            notes=self.notes)
         return {**out, "end": self.end, "controller_law": self.law}
+
+    def stator_contact_time(self) -> float:
+        """First time [s] the rotor is c_m or further from the centre (stator_crossing); nan if never."""
+        if self.running is not None:
+            return self.running.stator_time
+        return stator_crossing(self["t"], np.hypot(self["x_r"], self["y_r"]), self.cfg["c_m"])
 
     def episode_list(self) -> list[dict]:
         return episodes_as_dicts(self.episodes)
@@ -90,7 +100,8 @@ class SimResult:
         c = self.cfg
         force = self["f_c"] if self.decimation == 1 else self["f_peak"]
         fig = touchdown_figure(self["t"], self["x_r"], self["y_r"], force, omega=c["Omega"], phi=c["phi"],
-                               eccentricity=c["e"], c_r=c["c_r"], c_m=c["c_m"], window=c["sim.window"], title=title)
+                               eccentricity=c["e"], c_r=c["c_r"], c_m=c["c_m"], window=c["sim.window"], title=title,
+                               stator_time=self.stator_contact_time())
         if path is None:
             return fig
         save(fig, path)
@@ -128,9 +139,10 @@ def contact_law_limit(cfg: Config) -> float:
 
 def summarize(cfg: Config, window: np.ndarray, *, peak: float, max_displacement: float, ticks: int,
               episode_count: int, in_contact_at_end: bool, wall_time_s: float, diverged_at: float = math.nan,
-              notes: Sequence[str] = ()) -> dict:
+              notes: Sequence[str] = (), stator_time: float = math.nan) -> dict:
     """``amb sim``'s summary from the end-window record rows and the run-wide values.
 
+    stator_time: first time [s] the rotor reached c_m (stator_crossing; nan if never);
     diverged_at: time [s] the state diverged (nan if not: then outcome is classified from the window);
     notes: the runner's warnings, listed in ``warnings`` after cfg.notes and before the flags' lines.
     """
@@ -142,7 +154,7 @@ def summarize(cfg: Config, window: np.ndarray, *, peak: float, max_displacement:
     if diverged:
         warnings.append(f"the run diverged at t = {diverged_at:.6g} s (a non-finite state or a displacement beyond "
                         f"R_b = {cfg['R_b']:g} m): outcome diverged, values up to then")
-    beyond_amb, beyond_law, lines = validity_flags(cfg, peak, max_displacement)
+    flags, lines = validity_flags(cfg, peak, max_displacement, stator_time)
     warnings += lines
     return {
         "peak_contact_force_N": peak,
@@ -151,8 +163,7 @@ def summarize(cfg: Config, window: np.ndarray, *, peak: float, max_displacement:
         "in_contact_at_end": in_contact_at_end,
         "outcome": DIVERGED if diverged else window_outcome(window, cfg),
         "diverged_at_s": diverged_at if diverged else None,
-        "beyond_amb_clearance": beyond_amb,
-        "beyond_contact_law": beyond_law,
+        **flags,
         "phase_lag_deg": sv.phase_lag_deg,
         "orbit_radius_m": _mean(np.hypot(x, y)),
         "sync_amplitude_m": sv.amplitude,
@@ -165,19 +176,46 @@ def summarize(cfg: Config, window: np.ndarray, *, peak: float, max_displacement:
     }
 
 
-def validity_flags(cfg: Config, peak: float, max_displacement: float) -> tuple[bool, bool, list[str]]:
-    """Whether the rotor left the magnetic-bearing clearance c_m (max displacement [m]) and whether the
-    contact force went beyond the contact law's valid range (peak [N]), with a warning line for each."""
+def validity_flags(cfg: Config, peak: float, max_displacement: float,
+                   stator_time: float = math.nan) -> tuple[dict[str, Any], list[str]]:
+    """The summary's flags of states the model does not describe, and a warning line for each flag raised:
+    ``stator_contact`` and ``stator_contact_time_s`` from stator_time [s] (nan: never), ``beyond_amb_clearance``
+    (the same flag, its older name), ``beyond_contact_law`` from the peak force [N]; max_displacement [m]
+    is quoted in the stator line."""
     c_m, f_law = cfg["c_m"], contact_law_limit(cfg)
-    beyond_amb, beyond_law = not max_displacement < c_m, peak > f_law
+    stator, beyond_law = not math.isnan(stator_time), peak > f_law
     lines = []
-    if beyond_amb:
-        lines.append(f"the rotor left the magnetic bearing clearance: max displacement {max_displacement:.4g} m "
-                     f"> c_m = {c_m:g} m (the model has no stator contact)")
+    if stator:
+        lines.append(f"the rotor reached the AMB stator at t = {stator_time:.6g} s (|r| = c_m = {c_m:g} m; max "
+                     f"displacement {max_displacement:.4g} m): the model has no stator contact, it holds the AMB force "
+                     "at 0.999 c_m, and what follows is a machine without a stator")
     if beyond_law:
         lines.append(f"peak contact force {peak:.4g} N is beyond the contact law's monotone range ({f_law:.4g} N, "
                      "where eq 3 turns; continued along its secant f_c = pi E* l_b (dr - c_r) there)")
-    return beyond_amb, beyond_law, lines
+    flags = {"stator_contact": stator, "stator_contact_time_s": stator_time if stator else None,
+             "beyond_amb_clearance": stator, "beyond_contact_law": beyond_law}
+    return flags, lines
+
+
+def stator_crossing(t: np.ndarray, r: np.ndarray, c_m: float, t_prev: float = math.nan,
+                    r_prev: float = math.nan) -> float:
+    """First time [s] the rotor's distance r [m] from the centre reaches c_m [m] over samples at times t [s],
+    linearly interpolated from the sample before (the last one of an earlier chunk: t_prev, r_prev, if
+    given); the first sample's time if there is none before; nan if r stays below c_m."""
+    hit = np.flatnonzero(np.asarray(r) >= c_m)
+    if not len(hit):
+        return math.nan
+    i = int(hit[0])
+    t0, r0 = (float(t[i - 1]), float(r[i - 1])) if i > 0 else (t_prev, r_prev)
+    return crossing_time(t0, r0, float(t[i]), float(r[i]), c_m)
+
+
+def crossing_time(t0: float, r0: float, t1: float, r1: float, c_m: float) -> float:
+    """Time [s] between samples (t0, r0 < c_m) and (t1, r1 >= c_m) where r passes c_m, linearly; t1 without
+    a finite sample before."""
+    if not (math.isfinite(t0) and math.isfinite(r0)) or r0 >= c_m:
+        return t1
+    return t0 + (c_m - r0) / (r1 - r0) * (t1 - t0)
 
 
 def _mean(a: np.ndarray) -> float:
@@ -186,8 +224,9 @@ def _mean(a: np.ndarray) -> float:
 
 
 class RunningRecord:
-    """The last ``sim.window`` of record rows and the run-wide peak force and displacement: a run's
-    summary in memory that does not grow with its length (what the plant node keeps).
+    """The last ``sim.window`` of record rows, the run-wide peak force and displacement and the first time
+    the rotor reached c_m: a run's summary in memory that does not grow with its length (what the plant node
+    keeps).
 
     Row k lives at ``rows[k % len(rows)]``; fill it (kernel.record_sample, then the tick's results) and
     ``commit(k)``, or give whole chunks to ``commit_rows``."""
@@ -198,6 +237,9 @@ class RunningRecord:
         self.ticks = 0
         self.peak = 0.0
         self.max_displacement = 0.0
+        self.c_m = float(cfg["c_m"])
+        self.stator_time = math.nan  # first time [s] |r| >= c_m (stator_crossing)
+        self._last_tr = (math.nan, math.nan)  # time [s] and |r| [m] of the last committed row
 
     def row(self, k: int) -> np.ndarray:
         return self.rows[k % len(self.rows)]
@@ -210,6 +252,10 @@ class RunningRecord:
         r = math.hypot(row[L.R_XR], row[L.R_YR])
         if r > self.max_displacement:
             self.max_displacement = r
+        t = float(row[L.R_T])
+        if r >= self.c_m and math.isnan(self.stator_time):
+            self.stator_time = crossing_time(*self._last_tr, t, r, self.c_m)
+        self._last_tr = (t, r)
 
     def commit_rows(self, k0: int, rows: np.ndarray) -> None:
         """Rows k0 ... k0 + len(rows) - 1, computed elsewhere (the compiled loop)."""
@@ -220,7 +266,11 @@ class RunningRecord:
             self.rows[(k0 + j) % n] = rows[j]
         self.ticks = k0 + len(rows)
         self.peak = max(self.peak, float(np.max(rows[:, L.R_FPEAK])))
-        self.max_displacement = max(self.max_displacement, float(np.max(np.hypot(rows[:, L.R_XR], rows[:, L.R_YR]))))
+        r = np.hypot(rows[:, L.R_XR], rows[:, L.R_YR])
+        self.max_displacement = max(self.max_displacement, float(np.max(r)))
+        if math.isnan(self.stator_time):
+            self.stator_time = stator_crossing(rows[:, L.R_T], r, self.c_m, *self._last_tr)
+        self._last_tr = (float(rows[-1, L.R_T]), float(r[-1]))
 
     def last(self, ticks: int) -> np.ndarray:
         """The last ``ticks`` committed rows (at most the ring's length), oldest first."""
@@ -234,4 +284,4 @@ class RunningRecord:
         window = rows[end_window_mask(rows[:, L.R_T], self.cfg)]
         return summarize(self.cfg, window, peak=self.peak, max_displacement=self.max_displacement, ticks=self.ticks,
                          episode_count=episode_count, in_contact_at_end=in_contact_at_end, wall_time_s=wall_time_s,
-                         diverged_at=diverged_at, notes=notes)
+                         diverged_at=diverged_at, notes=notes, stator_time=self.stator_time)

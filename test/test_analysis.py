@@ -41,8 +41,12 @@ def assert_summary_matches(got: dict, want: dict, rel: float = 1e-9):
     assert got.keys() == want.keys()
     for key in EXACT:
         assert got[key] == pytest.approx(want[key], rel=rel, abs=0.0), key
-    for key in ("outcome", "in_contact_at_end", "ticks"):
+    for key in ("outcome", "in_contact_at_end", "ticks", "stator_contact"):
         assert got[key] == want[key], key
+    if want["stator_contact_time_s"] is None:
+        assert got["stator_contact_time_s"] is None
+    else:
+        assert got["stator_contact_time_s"] == pytest.approx(want["stator_contact_time_s"], rel=rel, abs=0.0)
     assert math.isnan(got["wall_time_s"]) and math.isnan(got["realtime_factor"])  # a bag has no wall time
 
 
@@ -158,6 +162,26 @@ def test_analyze_writes_every_figure_and_the_report(case, case_bag, kb_bag, tmp_
     for link in ("beta135.png", "kb3e8.png", "fig4_contact_force.png", "fig5_flash.png", "beta135.json"):
         assert f"({link})" in report
     assert res["flash"]["beta135"]["f_c_N"] == case.summary()["steady_contact_force_N"]
+    # the k_b = 3e8 whirl reaches the stator (test_stator), the rub does not
+    head = next(line for line in report.splitlines() if line.startswith("| bag |")).split(" | ")
+    col = head.index("stator contact at [s]")
+    rows = {line.split(" | ")[0]: line.split(" | ") for line in report.splitlines() if line.startswith("| [")}
+    assert rows["| [beta135](beta135.json)"][col] == "never"
+    t_stator = res["bags"]["kb3e8"]["summary"]["stator_contact_time_s"]
+    assert rows["| [kb3e8](kb3e8.json)"][col] == f"{t_stator:.4g}" and 0.04 < t_stator < 0.045
+
+
+def test_stator_contact_read_from_a_bag_is_the_headless_runs_and_is_marked(kb_bag):
+    want = simulate(Config.load(CASE, SHORT + ["k_b=3e8"])).summary()
+    a = analyze_bag(kb_bag)
+    assert_summary_matches(a.summary(), want)
+    ts = a.summary()["stator_contact_time_s"]
+    assert a.summary()["stator_contact"] and ts == pytest.approx(want["stator_contact_time_s"], rel=1e-12)
+    stator_lines = [[w for w in s["warnings"] if "AMB stator" in w] for s in (a.summary(), want)]
+    assert len(stator_lines[0]) == 1 and stator_lines[0] == stator_lines[1]
+    ax_a, _, ax_c = a.plot().axes[:3]
+    label = f"stator contact, t = {ts * 1e3:.4g} ms"
+    assert label in ax_a.get_legend_handles_labels()[1] and label in ax_c.get_legend_handles_labels()[1]
 
 
 def test_no_flash_profile_without_steady_contact(tmp_path):
@@ -182,7 +206,8 @@ def test_command_line(case, case_bag, tmp_path, capsys):
     out = json.loads(capsys.readouterr().out)
     assert out["bags"]["beta135"]["summary"]["peak_contact_force_N"] == case.summary()["peak_contact_force_N"]
     assert _amb(["analyze", str(case_bag), "--out", str(tmp_path / "o")]) == 0
-    assert "forward rub" in capsys.readouterr().out
+    table = capsys.readouterr().out.splitlines()
+    assert "stator ms" in table[0] and "forward rub" in table[1] and "never" in table[1]
     corrupt = tmp_path / "corrupt"
     corrupt.mkdir()
     (corrupt / "metadata.yaml").write_text("rosbag2_bagfile_information: {version: 9}\n")

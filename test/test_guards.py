@@ -59,12 +59,13 @@ def test_contact_law_limit_is_eq3s_turning_point():
 
 
 def test_states_beyond_the_amb_clearance_and_the_contact_law_are_flagged():
-    """README: the k_b = 3e8 whirl settles 1.33 mm off centre (c_m = 0.8 mm) at 204 kN: beyond the AMB clearance,
-    within eq 3's monotone range (to 1.299 MN; the law used to be flagged, and continued, from 181 kN)."""
+    """README: the k_b = 3e8 whirl settles 1.33 mm off centre (c_m = 0.8 mm) at 204 kN: it reached the AMB stator
+    (test_stator), within eq 3's monotone range (to 1.299 MN; the law used to be flagged, and continued, from
+    181 kN). One flag, one line: stator contact is beyond_amb_clearance, not a second warning."""
     s = simulate(CFG.with_values({"k_b": 3e8})).summary()
-    assert s["beyond_amb_clearance"] and not s["beyond_contact_law"]
+    assert s["stator_contact"] and s["beyond_amb_clearance"] and not s["beyond_contact_law"]
     assert 181e3 < s["peak_contact_force_N"] < 1.299e6
-    assert len(s["warnings"]) == 1 and "\n" not in s["warnings"][0]
+    assert len(s["warnings"]) == 1 and "AMB stator" in s["warnings"][0] and "\n" not in s["warnings"][0]
     case = simulate(CFG).summary()
     assert not case["beyond_amb_clearance"] and not case["beyond_contact_law"] and case["warnings"] == []
     # a 100 m/s shock: meganewtons, far beyond the law's range
