@@ -20,6 +20,7 @@ Relation to ``SimResult.summary()`` for the same run, recorded at every tick:
   case study), and every kernel episode lies inside one of these, its onset at most one substep before.
   start_s is the start of the first tick in contact, end_s the end of the last one (None if ongoing).
 - in_contact_at_end: the last tick is in contact for all of it, or contact began during it.
+- friction_energy_J: null (the bag has the contact force, not the slip speed it did its work at).
 - stator_contact, stator_contact_time_s: the first amb/state sample at c_m or beyond, its time interpolated
   from the sample before as results.stator_crossing does on the record (the same number when amb/state has
   every tick; between the samples kept otherwise).
@@ -258,6 +259,7 @@ class TouchdownStream:
             "sim_time_s": self.n_contact / self.rate,
             "wall_time_s": nan,
             "realtime_factor": nan,
+            "friction_energy_J": nan,     # a bag has the normal force but not the slip speed
             **self.flags(),
         }
 

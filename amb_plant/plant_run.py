@@ -144,7 +144,7 @@ class PlantRun:
         p = self.plant
         if p.tick:
             out.update(self.record.summary(p.episode_count, p.in_contact, self.wall, diverged_at=p.diverged_at,
-                                           notes=self.notes))
+                                           notes=self.notes, friction_energy=p.friction_energy))
             out["episodes"] = episodes_as_dicts(p.episode_table())
         out["ticks_per_s"] = p.tick / self.wall if self.wall > 0 else 0.0
         out["shocks"] = self.shocks

@@ -49,6 +49,7 @@ class SimResult:
     notes: Sequence[str] = ()
     decimation: int = 1
     running: "RunningRecord | None" = field(default=None, repr=False)
+    friction_energy: float = math.nan     # work of the friction in slip over the run [J] (Plant.friction_energy)
 
     def __getitem__(self, column: str) -> np.ndarray:
         """A record column by name: t [s], x_r, y_r, x_b, y_b [m], vx_r, vy_r, vx_b, vy_b [m/s], f_c, f_peak [N],
@@ -74,13 +75,15 @@ class SimResult:
         """The run's figures of merit (SI units in the key names), ``end`` and ``controller_law``."""
         run = (self.episode_count, self.in_contact_at_end, self.wall_time_s)
         if self.running is not None:
-            out = self.running.summary(*run, diverged_at=self.diverged_at, notes=self.notes)
+            out = self.running.summary(*run, diverged_at=self.diverged_at, notes=self.notes,
+                                       friction_energy=self.friction_energy)
         else:
             out = summarize(self.cfg, self.rec[self.end_window()], peak=float(np.max(self["f_peak"], initial=0.0)),
                             max_displacement=float(np.max(np.hypot(self["x_r"], self["y_r"]), initial=0.0)),
                             stator_time=self.stator_contact_time(), ticks=self.ticks, episode_count=run[0],
                             in_contact_at_end=run[1], wall_time_s=run[2], diverged_at=self.diverged_at,
-                            notes=self.notes)
+                            notes=self.notes, spinup_time=self.race_spinup_time(),
+                            friction_energy=self.friction_energy)
         return {**out, "end": self.end, "controller_law": self.law}
 
     def stator_contact_time(self) -> float:
@@ -88,6 +91,12 @@ class SimResult:
         if self.running is not None:
             return self.running.stator_time
         return stator_crossing(self["t"], np.hypot(self["x_r"], self["y_r"]), self.cfg["c_m"])
+
+    def race_spinup_time(self) -> float:
+        """Rolling model: first time [s] the race reaches 90 % of the rolling speed (race_spinup); nan if never."""
+        if self.running is not None:
+            return self.running.spinup_time
+        return race_spinup(self.cfg, self["t"], self["race_speed"])
 
     def episode_list(self) -> list[dict]:
         return episodes_as_dicts(self.episodes)
@@ -139,9 +148,13 @@ def contact_law_limit(cfg: Config) -> float:
 
 def summarize(cfg: Config, window: np.ndarray, *, peak: float, max_displacement: float, ticks: int,
               episode_count: int, in_contact_at_end: bool, wall_time_s: float, diverged_at: float = math.nan,
-              notes: Sequence[str] = (), stator_time: float = math.nan) -> dict:
+              notes: Sequence[str] = (), stator_time: float = math.nan, spinup_time: float = math.nan,
+              friction_energy: float = math.nan) -> dict:
     """``amb sim``'s summary from the end-window record rows and the run-wide values.
 
+    friction_energy: work of the friction in slip over the run [J] (``friction_energy_J``, both models);
+    spinup_time: rolling model, first time [s] the race reached 90 % of the rolling speed (race_spinup);
+    with the rolling model the summary also has ``race_speed_end_rad_s`` and ``race_spinup_time_s``.
     stator_time: first time [s] the rotor reached c_m (stator_crossing; nan if never);
     diverged_at: time [s] the state diverged (nan if not: then outcome is classified from the window);
     notes: the runner's warnings, listed in ``warnings`` after cfg.notes and before the flags' lines.
@@ -172,6 +185,9 @@ def summarize(cfg: Config, window: np.ndarray, *, peak: float, max_displacement:
         "sim_time_s": sim_time,
         "wall_time_s": wall_time_s,
         "realtime_factor": sim_time / wall_time_s if wall_time_s > 0 else math.inf,
+        "friction_energy_J": friction_energy,
+        **({"race_speed_end_rad_s": float(window[-1, L.R_RACE_SPEED]) if len(window) else math.nan,
+            "race_spinup_time_s": spinup_time} if cfg["bearing.model"] == "rolling" else {}),
         "warnings": warnings,
     }
 
@@ -210,6 +226,22 @@ def stator_crossing(t: np.ndarray, r: np.ndarray, c_m: float, t_prev: float = ma
     return crossing_time(t0, r0, float(t[i]), float(r[i]), c_m)
 
 
+def rolling_speed(cfg: Config) -> float:
+    """The race speed [rad/s] at which it rolls with the rotor's surface: Omega R_r / R_b."""
+    return cfg["Omega"] * cfg["R_r"] / cfg["R_b"]
+
+
+def race_spinup(cfg: Config, t: np.ndarray, race_speed: np.ndarray, t_prev: float = math.nan,
+                w_prev: float = math.nan) -> float:
+    """First time [s] the race reaches 90 % of the rolling speed (in its direction), interpolated as
+    stator_crossing does; nan if never (or no rotor speed)."""
+    rolling = rolling_speed(cfg)
+    if rolling == 0.0:
+        return math.nan
+    sign = math.copysign(1.0, rolling)
+    return stator_crossing(t, sign * np.asarray(race_speed), 0.9 * abs(rolling), t_prev, sign * w_prev)
+
+
 def crossing_time(t0: float, r0: float, t1: float, r1: float, c_m: float) -> float:
     """Time [s] between samples (t0, r0 < c_m) and (t1, r1 >= c_m) where r passes c_m, linearly; t1 without
     a finite sample before."""
@@ -240,6 +272,9 @@ class RunningRecord:
         self.c_m = float(cfg["c_m"])
         self.stator_time = math.nan  # first time [s] |r| >= c_m (stator_crossing)
         self._last_tr = (math.nan, math.nan)  # time [s] and |r| [m] of the last committed row
+        self.rolling = cfg["bearing.model"] == "rolling"
+        self.spinup_time = math.nan  # rolling model: first time [s] the race reached 90 % of rolling (race_spinup)
+        self._last_w = math.nan      # race speed [rad/s] of the last committed row
 
     def row(self, k: int) -> np.ndarray:
         return self.rows[k % len(self.rows)]
@@ -255,6 +290,10 @@ class RunningRecord:
         t = float(row[L.R_T])
         if r >= self.c_m and math.isnan(self.stator_time):
             self.stator_time = crossing_time(*self._last_tr, t, r, self.c_m)
+        if self.rolling and math.isnan(self.spinup_time):
+            w = float(row[L.R_RACE_SPEED])
+            self.spinup_time = race_spinup(self.cfg, np.array([t]), np.array([w]), self._last_tr[0], self._last_w)
+            self._last_w = w
         self._last_tr = (t, r)
 
     def commit_rows(self, k0: int, rows: np.ndarray) -> None:
@@ -270,6 +309,10 @@ class RunningRecord:
         self.max_displacement = max(self.max_displacement, float(np.max(r)))
         if math.isnan(self.stator_time):
             self.stator_time = stator_crossing(rows[:, L.R_T], r, self.c_m, *self._last_tr)
+        if self.rolling and math.isnan(self.spinup_time):
+            self.spinup_time = race_spinup(self.cfg, rows[:, L.R_T], rows[:, L.R_RACE_SPEED], self._last_tr[0],
+                                           self._last_w)
+            self._last_w = float(rows[-1, L.R_RACE_SPEED])
         self._last_tr = (float(rows[-1, L.R_T]), float(r[-1]))
 
     def last(self, ticks: int) -> np.ndarray:
@@ -278,10 +321,11 @@ class RunningRecord:
         return self.rows[np.arange(self.ticks - m, self.ticks) % len(self.rows)]
 
     def summary(self, episode_count: int, in_contact_at_end: bool, wall_time_s: float,
-                diverged_at: float = math.nan, notes: Sequence[str] = ()) -> dict:
+                diverged_at: float = math.nan, notes: Sequence[str] = (), friction_energy: float = math.nan) -> dict:
         """summarize() over the committed rows (arguments as there)."""
         rows = self.last(len(self.rows))
         window = rows[end_window_mask(rows[:, L.R_T], self.cfg)]
         return summarize(self.cfg, window, peak=self.peak, max_displacement=self.max_displacement, ticks=self.ticks,
                          episode_count=episode_count, in_contact_at_end=in_contact_at_end, wall_time_s=wall_time_s,
-                         diverged_at=diverged_at, notes=notes, stator_time=self.stator_time)
+                         diverged_at=diverged_at, notes=notes, stator_time=self.stator_time,
+                         spinup_time=self.spinup_time, friction_energy=friction_energy)

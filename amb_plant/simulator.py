@@ -105,7 +105,7 @@ def simulate(cfg: Config, controller: Controller | None = None, *, progress: boo
         end = "diverged"
     return SimResult(cfg, keep.record(), plant.episode_table(), plant.episode_count, plant.in_contact, wall,
                      end=end, diverged_at=plant.diverged_at, law=label, notes=notes, decimation=d,
-                     running=keep.running)
+                     running=keep.running, friction_energy=plant.friction_energy)
 
 
 def law_loop(plant: Plant, kick_tick: int, kick: tuple[float, float],

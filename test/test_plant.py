@@ -133,4 +133,5 @@ def test_running_record_summary_equals_the_full_record():
     assert len(one.rows) == 502 < res.ticks
     args = (res.episode_count, res.in_contact_at_end, res.wall_time_s)
     full = {k: v for k, v in res.summary().items() if k not in ("end", "controller_law")}  # the runner's keys
-    assert one.summary(*args) == chunks.summary(*args) == full
+    work = res.friction_energy     # run-wide, from the plant (like the episode count)
+    assert one.summary(*args, friction_energy=work) == chunks.summary(*args, friction_energy=work) == full

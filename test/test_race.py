@@ -100,3 +100,22 @@ def test_the_rolling_case_study_converges_with_the_substep():
     coarse, fine = (simulate(base.with_values({"sim.substeps": m})).summary() for m in (n, 2 * n))
     for key in ("peak_contact_force_N", "steady_contact_force_N"):
         assert fine[key] == pytest.approx(coarse[key], rel=0.005)
+
+
+def test_friction_energy_of_the_bush_is_mu_f_c_times_the_surface_speed():
+    """Bush, case study: the slip work is close to mu * sum(f_c dt) * Omega R_r (the surface speed without
+    the whirl's small tangential part): within 3 %; the rolling bearing's is two orders of magnitude less
+    and has the race keys."""
+    from amb_plant import Config, simulate
+
+    cfg = Config.load("config/case_study.yaml", ["c_b=2e4"])
+    bush = simulate(cfg)
+    estimate = cfg["mu"] * bush["f_c"].sum() / cfg["sim.rate_hz"] * cfg["Omega"] * cfg["R_r"]
+    s = bush.summary()
+    assert s["friction_energy_J"] == pytest.approx(estimate, rel=0.03)
+    assert "race_spinup_time_s" not in s
+    rolling = simulate(cfg.with_values({"bearing.model": "rolling"})).summary()
+    assert rolling["friction_energy_J"] < 0.01 * s["friction_energy_J"]
+    assert 0.0 < rolling["race_spinup_time_s"] < 0.05 and rolling["race_speed_end_rad_s"] > 0.9 * ROLLING
+    # here the race spins up once and then rolls: the run's slip work is the clutch identity's 1/2 J omega^2
+    assert rolling["friction_energy_J"] == pytest.approx(0.5 * J * ROLLING**2, rel=0.05)

@@ -17,7 +17,7 @@ from rostest import ROOT, ros_env
 CASE = Config.load("config/case_study.yaml", ["sim.duration=0.3", "sim.window=0.1"])
 TICKS = 3000
 WALL_ONLY = {"wall_time_s", "realtime_factor"}
-NOT_IN_A_BAG = WALL_ONLY | {"end"}  # a bag holds logical time, not how the run ended
+NOT_IN_A_BAG = WALL_ONLY | {"end", "friction_energy_J"}  # a bag: logical time, not how the run ended, no slip speed
 
 
 @pytest.fixture(scope="module")
