@@ -130,3 +130,22 @@ def contact_overlay_figure(series, title: str = "Contact force") -> Figure:
     fig.suptitle(title)
     fig.tight_layout()
     return fig
+
+
+def race_figure(runs, rolling: float, title: str = "Rolling-element bearing: inner race and contact force") -> Figure:
+    """Race speed against the rolling speed Omega R_r / R_b [rad/s], and the contact force, of runs
+    (label, t [s], race speed [rad/s], f_c [N]); a dashed line at 90 % of the rolling speed."""
+    fig, (ax_w, ax_f) = subplots(2, 1, figsize=(8.0, 5.6), sharex=True)
+    for i, (label, t, omega_i, f_c) in enumerate(runs):
+        style = LINESTYLES[i % len(LINESTYLES)]
+        ax_w.plot(np.asarray(t) * 1e3, omega_i, style, lw=1.2, label=label)
+        ax_f.plot(np.asarray(t) * 1e3, np.asarray(f_c) / 1e3, style, lw=0.8, label=label)
+    ax_w.axhline(rolling, color="k", lw=0.8, label=f"rolling speed {rolling:.1f} rad/s")
+    ax_w.axhline(0.9 * rolling, color="k", lw=0.6, ls="--", label="90 %")
+    ax_w.set_ylabel("race speed [rad/s]")
+    ax_w.legend(fontsize=8, loc="lower right")
+    ax_f.set_ylabel("contact force [kN]")
+    ax_f.set_xlabel("time [ms]")
+    ax_w.set_title(title)
+    fig.tight_layout()
+    return fig

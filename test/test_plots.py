@@ -65,3 +65,15 @@ def test_figure5_merges_equal_forces_and_names_every_bag():
     assert len(lines) == 3
     styles = {(ln.get_linestyle(), ln.get_linewidth()) for ln in lines}
     assert len(styles) == 3  # 15.28 and 15.23 kN lie on top of each other: told apart by style
+
+
+def test_race_figure_draws_each_run_against_the_rolling_speed():
+    import numpy as np
+
+    from amb_plant.plots import race_figure
+
+    t = np.linspace(0.0, 0.01, 11)
+    fig = race_figure([("a", t, 100 * t, 0 * t), ("b", t, 50 * t, 0 * t)], rolling=988.9)
+    speed, force = fig.axes
+    assert [line.get_label() for line in speed.lines[:2]] == ["a", "b"] and len(force.lines) == 2
+    assert speed.lines[2].get_ydata()[0] == 988.9 and speed.lines[3].get_ydata()[0] == 0.9 * 988.9
