@@ -44,7 +44,7 @@ from .bag import BagError, BagReader, stamp_of
 from .events import classify
 from .frames import phase_lag_deg, synchronous_vector
 from .params import BY_KEY, Config, ParameterError, resolve
-from .results import crossing_time, validity_flags
+from .results import crossing_time, race_spinup, validity_flags
 
 DEFAULT_CONFIG = Path(__file__).resolve().parent.parent / "config" / "case_study.yaml"
 TRACE_POINTS = 20000  # bound on the figure trace (buckets)
@@ -115,7 +115,12 @@ class TouchdownStream:
         self.trace_points = int(trace_points) - int(trace_points) % 2
         self.stride = 1
         self.tr_f = np.full(self.trace_points, np.nan)
-        self.tr_txy = np.full((self.trace_points, 3), np.nan)
+        self.tr_txy = np.full((self.trace_points, 4), np.nan)   # t, x_r, y_r, race speed
+        # rolling model: the race's last speed and first time at 90 % of the rolling speed
+        self.rolling = cfg["bearing.model"] == "rolling"
+        self.race_w = math.nan
+        self.race_t90 = math.nan
+        self._race_prev = (math.nan, math.nan)   # time [s] and race speed of the previous state sample
 
     # ------------------------------------------------------------------ feeding
     def _bucket(self, k: int) -> int:
@@ -162,7 +167,12 @@ class TouchdownStream:
         if len(self.episodes) < MAX_EPISODES:
             self.episodes.append({"start_s": self.ep_start * self.dt, "end_s": end_s, "peak_force_N": self.ep_peak})
 
-    def state(self, k: int, x_r: float, y_r: float, x_b: float, y_b: float) -> None:
+    def state(self, k: int, x_r: float, y_r: float, x_b: float, y_b: float, race: float = math.nan) -> None:
+        """A state sample of tick k: positions [m] and the race speed [rad/s] (nan if the bag has none)."""
+        if self.rolling and math.isnan(self.race_t90) and not math.isnan(race):
+            self.race_t90 = race_spinup(self.cfg, np.array([k * self.dt]), np.array([race]), *self._race_prev)
+        self.race_w = race
+        self._race_prev = (k * self.dt, race)
         j = self.n_state % len(self.s_k)
         self.s_k[j] = k
         self.s_pos[j] = (x_r, y_r, x_b, y_b)
@@ -185,7 +195,7 @@ class TouchdownStream:
         self.win_n += 1
         i = self._bucket(k)
         if math.isnan(self.tr_txy[i, 0]):
-            self.tr_txy[i] = (t, x_r, y_r)
+            self.tr_txy[i] = (t, x_r, y_r, race)
 
     def _stator(self, k: int, r: float) -> None:
         """The rotor reached c_m at the state sample of tick k (just stored): the crossing time from the one before."""
@@ -222,6 +232,13 @@ class TouchdownStream:
         t = k * self.dt
         m = t >= self.last_k * self.dt - self.window + 0.5 / self.rate
         return (t[m],) + tuple(c[valid][order][m] for c in cols)
+
+    def race_trace(self) -> tuple[np.ndarray, np.ndarray]:
+        """(t [s], race speed [rad/s]) per bucket's first state sample that carried one."""
+        n = 0 if self.first_k is None else (self.last_k - self.first_k) // self.stride + 1
+        tw = self.tr_txy[:n]
+        ok = ~np.isnan(tw[:, 0]) & ~np.isnan(tw[:, 3])
+        return tw[ok, 0], tw[ok, 3]
 
     def trace(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(t [s], x_r [m], y_r [m], f_c [N]) per bucket that has both a state sample and a contact force;
@@ -260,6 +277,7 @@ class TouchdownStream:
             "wall_time_s": nan,
             "realtime_factor": nan,
             "friction_energy_J": nan,     # a bag has the normal force but not the slip speed
+            **({"race_speed_end_rad_s": self.race_w, "race_spinup_time_s": self.race_t90} if self.rolling else {}),
             **self.flags(),
         }
 
@@ -421,8 +439,9 @@ def analyze_bag(path: str | Path, cfg: Config | None = None, topics: Mapping[str
                         idx = _joint_index(msg.name, path, topic)
                     p = msg.position
                     x_r, y_r, x_b, y_b = p[idx[0]], p[idx[1]], p[idx[2]], p[idx[3]]
+                    race = math.nan if idx[4] is None else msg.velocity[idx[4]]
                     if isfinite(x_r) and isfinite(y_r) and isfinite(x_b) and isfinite(y_b):
-                        stream.state(k, x_r, y_r, x_b, y_b)
+                        stream.state(k, x_r, y_r, x_b, y_b, race)
                     else:
                         skipped["state"] += 1
                 n += 1
@@ -447,11 +466,15 @@ def analyze_bag(path: str | Path, cfg: Config | None = None, topics: Mapping[str
                        warnings)
 
 
-def _joint_index(names, path: Path, topic: str) -> tuple[int, int, int, int]:
+def _joint_index(names, path: Path, topic: str) -> tuple[int, int, int, int, int | None]:
+    """Indices of the body joints (interface.BODY_JOINTS) and of race_spin (None: a bag without it)."""
+    names = list(names)
     try:
-        return tuple(list(names).index(j) for j in I.STATE_JOINTS)  # type: ignore[return-value]
+        body = tuple(names.index(j) for j in I.BODY_JOINTS)
     except ValueError:
-        raise BagError(f"bag {str(path)!r}: {topic} joints {list(names)} lack one of {list(I.STATE_JOINTS)}") from None
+        raise BagError(f"bag {str(path)!r}: {topic} joints {names} lack one of {list(I.BODY_JOINTS)}") from None
+    race = names.index("race_spin") if "race_spin" in names else None
+    return (*body, race)
 
 
 # ------------------------------------------------------------------------------------------------ many bags

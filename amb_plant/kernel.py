@@ -36,8 +36,8 @@ from .contact import contact_force
 from .layout import (  # the layouts of p, s, the monitor and the record rows
     A_H, B_H, C_B, C_M, C_R, DT, ECC, K_B, K_F, K_M, M_B, M_R, MON_COUNT, MON_DIVERGED, MON_IN, MON_LAST_END,
     MON_MAX, MON_PEAK, MON_PEN, MON_SIZE, MON_SLIP_PREV, MON_T, N_SUB, OMEGA, PHI, PULSE_AX, PULSE_AY, PULSE_T,
-    PULSE_T0, R_B, R_CONTACT, R_FC, R_FPEAK, R_R, R_RACE_SPEED, R_T, R_VCX, R_VCY, R_VXB, R_VXR, R_VYB, R_VYR, R_XB,
-    R_XR, R_YB, R_YR, RACE_SPEED, V_0, VXB, VXR, VYB, VYR, XB, XR, YB, YR,
+    PULSE_T0, R_B, R_CONTACT, R_FC, R_FPEAK, R_R, R_RACE_ANGLE, R_RACE_SPEED, R_T, R_VCX, R_VCY, R_VXB, R_VXR,
+    R_VYB, R_VYR, R_XB, R_XR, R_YB, R_YR, RACE_ANGLE, RACE_SPEED, V_0, VXB, VXR, VYB, VYR, XB, XR, YB, YR,
 )
 from .magnetic import amb_force
 
@@ -230,6 +230,7 @@ def record_sample(row, t, s, p):
     row[R_VYB] = s[VYB]
     row[R_FC] = state_force(s, p)
     row[R_RACE_SPEED] = s[RACE_SPEED]
+    row[R_RACE_ANGLE] = s[RACE_ANGLE]
 
 
 @njit(cache=True)

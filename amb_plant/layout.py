@@ -82,8 +82,9 @@ RECORD = (
     ("contact", "1", "share of the tick in contact"),
     ("vx_b", "m/s", "bearing vx"), ("vy_b", "m/s", "bearing vy"),
     ("race_speed", "rad/s", "rolling model: inner race speed omega_i (0 for the bush)"),
+    ("race_angle", "rad", "rolling model: inner race angle (0 for the bush)"),
 )
 (R_T, R_XR, R_YR, R_VXR, R_VYR, R_XB, R_YB, R_FC, R_FPEAK, R_VCX, R_VCY, R_CONTACT, R_VXB, R_VYB,
- R_RACE_SPEED) = range(len(RECORD))
+ R_RACE_SPEED, R_RACE_ANGLE) = range(len(RECORD))
 REC_COLUMNS = tuple(name for name, _, _ in RECORD)
 REC_UNITS = tuple(unit for _, unit, _ in RECORD)

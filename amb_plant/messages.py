@@ -15,7 +15,7 @@ from . import layout as L
 TWO_PI = 2.0 * math.pi
 
 Fields3 = tuple[float, float, float]
-Fields4 = tuple[float, float, float, float]
+Fields5 = tuple[float, float, float, float, float]
 
 
 def spin_angle(k: int, rate_hz: float, omega: float) -> float:
@@ -31,11 +31,14 @@ def sensor_fields(k: int, rate_hz: float, omega: float, x: float, y: float) -> t
     return (float(x), float(y), spin_angle(k, rate_hz, omega)), (math.nan, math.nan, float(omega))
 
 
-def state_fields(row: Sequence[float]) -> tuple[Fields4, Fields4]:
-    """amb/state (interface.STATE_JOINTS) of a record row: position (x_r, y_r, x_b, y_b) [m] and velocity
-    (vx_r, vy_r, vx_b, vy_b) [m/s], the true state at the tick's start."""
-    return ((float(row[L.R_XR]), float(row[L.R_YR]), float(row[L.R_XB]), float(row[L.R_YB])),
-            (float(row[L.R_VXR]), float(row[L.R_VYR]), float(row[L.R_VXB]), float(row[L.R_VYB])))
+def state_fields(row: Sequence[float]) -> tuple[Fields5, Fields5]:
+    """amb/state (interface.STATE_JOINTS) of a record row: position (x_r, y_r, x_b, y_b [m], race angle
+    [rad]) and velocity (vx_r, vy_r, vx_b, vy_b [m/s], race speed [rad/s]), the true state at the tick's
+    start (the race's entries are 0 for the bush)."""
+    return ((float(row[L.R_XR]), float(row[L.R_YR]), float(row[L.R_XB]), float(row[L.R_YB]),
+             float(row[L.R_RACE_ANGLE])),
+            (float(row[L.R_VXR]), float(row[L.R_VYR]), float(row[L.R_VXB]), float(row[L.R_VYB]),
+             float(row[L.R_RACE_SPEED])))
 
 
 def contact_fields(row: Sequence[float]) -> Fields3:

@@ -119,8 +119,9 @@ def test_recorded_fields_round_trip(tmp_path, result):
     assert (contact.vector.x, contact.vector.y, contact.vector.z) == (result["f_c"][50], result["f_peak"][50],
                                                                       result["contact"][50])
     assert list(state.name) == list(I.STATE_JOINTS)
-    np.testing.assert_array_equal(state.position, [result[c][50] for c in ("x_r", "y_r", "x_b", "y_b")])
-    np.testing.assert_array_equal(state.velocity, [result[c][50] for c in ("vx_r", "vy_r", "vx_b", "vy_b")])
+    np.testing.assert_array_equal(state.position, [result[c][50] for c in ("x_r", "y_r", "x_b", "y_b", "race_angle")])
+    np.testing.assert_array_equal(state.velocity,
+                                  [result[c][50] for c in ("vx_r", "vy_r", "vx_b", "vy_b", "race_speed")])
     assert list(sensor.name) == list(I.SENSOR_JOINTS) and sensor.velocity[2] == result.cfg["Omega"]
     assert sensor.position[2] == pytest.approx(math.fmod(1000.0 * 50e-4, 2 * math.pi))
     assert command.vector.x == result["v_cx"][51] and command.vector.y == result["v_cy"][51]  # applied in tick 51
@@ -135,7 +136,7 @@ def test_keyboard_interrupt_mid_write_leaves_a_readable_bag(tmp_path, storage):
         with BagWriter(path, storage=storage) as bag:
             for k in range(30000):  # > 1 MB: MCAP has flushed chunks and holds a pending one
                 ns = I.stamp_ns(k, 1e4)
-                msg = joint_state(ns, I.STATE_JOINTS, (k, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 0.0))
+                msg = joint_state(ns, I.BODY_JOINTS, (k, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 0.0))
                 bag.write("/amb/state", ns, ser(msg, msg.__msgtype__))  # raw CDR, as rclpy gives it
                 if k == 23456:
                     raise KeyboardInterrupt

@@ -25,7 +25,7 @@ STATE_TYPE = "sensor_msgs/msg/JointState"
 def state_cdr(k: int) -> bytes:
     """amb/state of tick k (stamped with it, so that a recovered message tells which one it is)."""
     ns = I.stamp_ns(k, 1e4)
-    msg = joint_state(ns, I.STATE_JOINTS, (1e-4, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 0.0))
+    msg = joint_state(ns, I.BODY_JOINTS, (1e-4, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 0.0))
     return SER(msg, msg.__msgtype__)
 
 
@@ -42,7 +42,7 @@ from amb_plant.bag import BagWriter, TYPESTORE, joint_state
 bag = BagWriter({path!r}, storage={storage!r})
 def write(k):
     ns = I.stamp_ns(k, 1e4)
-    msg = joint_state(ns, I.STATE_JOINTS, (1e-4, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 0.0))
+    msg = joint_state(ns, I.BODY_JOINTS, (1e-4, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 0.0))
     bag.write("/amb/state", ns, TYPESTORE.serialize_cdr(msg, msg.__msgtype__))
 for k in range({n}):
     write(k)

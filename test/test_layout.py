@@ -15,7 +15,7 @@ def check(table, constant_of):
 
 def test_each_constant_indexes_its_own_row():
     check(L.PARAMETERS, lambda n: {"e": "ECC"}.get(n, n.upper()))
-    race = {"race_angle": "RACE_ANGLE", "race_speed": "RACE_SPEED"}
+    race = {"race_angle": "RACE_ANGLE", "race_speed": "RACE_SPEED"}     # the race's names keep their underscore
     check(L.STATE, lambda n: race.get(n, n.replace("_", "").upper()))
     check(L.MONITOR, lambda n: "MON_" + n.upper())
     check(L.RECORD, lambda n: "R_" + race.get(n, n.replace("_", "").upper()))

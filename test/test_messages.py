@@ -53,8 +53,8 @@ def test_record_fields_are_the_columns_by_name():
     row = np.arange(len(L.REC_COLUMNS), dtype=float) * 1.5 + 0.25  # every column a different value
     col = {name: row[L.REC_COLUMNS.index(name)] for name in L.REC_COLUMNS}
     pos, vel = M.state_fields(row)
-    assert pos == tuple(col[n] for n in ("x_r", "y_r", "x_b", "y_b"))
-    assert vel == tuple(col[n] for n in ("vx_r", "vy_r", "vx_b", "vy_b"))
+    assert pos == tuple(col[n] for n in ("x_r", "y_r", "x_b", "y_b", "race_angle"))
+    assert vel == tuple(col[n] for n in ("vx_r", "vy_r", "vx_b", "vy_b", "race_speed"))
     assert M.contact_fields(row) == (col["f_c"], col["f_peak"], col["contact"])
     assert M.command_fields(row) == (col["v_cx"], col["v_cy"], 0.0)
     lists = (pos, vel, M.contact_fields(row), M.command_fields(row))

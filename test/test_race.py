@@ -119,3 +119,23 @@ def test_friction_energy_of_the_bush_is_mu_f_c_times_the_surface_speed():
     assert 0.0 < rolling["race_spinup_time_s"] < 0.05 and rolling["race_speed_end_rad_s"] > 0.9 * ROLLING
     # here the race spins up once and then rolls: the run's slip work is the clutch identity's 1/2 J omega^2
     assert rolling["friction_energy_J"] == pytest.approx(0.5 * J * ROLLING**2, rel=0.05)
+
+
+def test_a_recorded_rolling_run_carries_the_race_and_its_analysis_finds_the_spin_up(tmp_path):
+    """amb/state's race_spin joint holds the race (angle, speed); the bag analysis gives the headless run's
+    race keys (the same samples, the same interpolation); a bag without the joint still reads."""
+    from amb_plant import Config, simulate
+    from amb_plant.analysis import analyze_bag
+    from amb_plant.bag import read_bag, write_result_bag
+
+    cfg = Config.load("config/case_study.yaml", ["bearing.model=rolling", "sim.duration=0.05", "sim.window=0.01"])
+    run = simulate(cfg)
+    bag = write_result_bag(run, tmp_path / "rolling")
+    last = None
+    for m in read_bag(bag, ["/amb/state"]):
+        last = m.msg
+    assert last.name[-1] == "race_spin" and last.velocity[-1] == run["race_speed"][-1]
+    assert last.position[-1] == run["race_angle"][-1]
+    got, want = analyze_bag(bag).summary(), run.summary()
+    for key in ("race_speed_end_rad_s", "race_spinup_time_s"):
+        assert got[key] == pytest.approx(want[key], rel=1e-12), key
