@@ -233,12 +233,13 @@ class TouchdownStream:
         m = t >= self.last_k * self.dt - self.window + 0.5 / self.rate
         return (t[m],) + tuple(c[valid][order][m] for c in cols)
 
-    def race_trace(self) -> tuple[np.ndarray, np.ndarray]:
-        """(t [s], race speed [rad/s]) per bucket's first state sample that carried one."""
+    def race_trace(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(t [s], race speed [rad/s], f_c [N]) per bucket whose first state sample carried a race speed;
+        f_c as in ``trace`` (nan where the bucket has no contact message)."""
         n = 0 if self.first_k is None else (self.last_k - self.first_k) // self.stride + 1
-        tw = self.tr_txy[:n]
+        tw, f = self.tr_txy[:n], self.tr_f[:n]
         ok = ~np.isnan(tw[:, 0]) & ~np.isnan(tw[:, 3])
-        return tw[ok, 0], tw[ok, 3]
+        return tw[ok, 0], tw[ok, 3], f[ok]
 
     def trace(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(t [s], x_r [m], y_r [m], f_c [N]) per bucket that has both a state sample and a contact force;
@@ -328,6 +329,9 @@ class BagAnalysis:
 
     def trace(self):
         return self.stream.trace()
+
+    def race_trace(self):
+        return self.stream.race_trace()
 
     def as_dict(self) -> dict:
         return {
@@ -516,8 +520,10 @@ def analyze(paths: Iterable[str | Path], out_dir: str | Path, cfg: Config | None
             overrides: Iterable[str] = ()) -> dict:
     """Analyse bags into ``out_dir``: per bag ``<name>.png`` (figure 2/3 panels) and ``<name>.json``,
     ``fig4_contact_force.png`` (overlay), ``fig5_flash.png`` (flash temperature at each non-zero steady
+    contact force), ``fig_race.png`` (rolling-model bags: race speed against the rolling speed, and the
     contact force), ``summary.json`` (all bags) and ``report.md``. Returns what summary.json holds."""
-    from .plots import contact_overlay_figure, flash_figure, save
+    from .plots import contact_overlay_figure, flash_figure, race_figure, save
+    from .results import rolling_speed
     from .thermal import flash_temperature
 
     paths = [Path(p) for p in paths]
@@ -540,6 +546,11 @@ def analyze(paths: Iterable[str | Path], out_dir: str | Path, cfg: Config | None
         series.append((label, t, f))
     save(contact_overlay_figure(series, "Contact force (figure 4 style)"), out / "fig4_contact_force.png")
     figures = {"fig4": "fig4_contact_force.png"}
+    races = [(label, *a.race_trace()) for a, label in zip(analyses, labels) if a.cfg["bearing.model"] == "rolling"]
+    if races:
+        rolling = rolling_speed(next(a.cfg for a in analyses if a.cfg["bearing.model"] == "rolling"))
+        save(race_figure(races, rolling), out / "fig_race.png")
+        figures["race"] = "fig_race.png"
     profiles, flash, which = [], {}, []
     for a, name in zip(analyses, names):
         f_ss = a.summary()["steady_contact_force_N"]

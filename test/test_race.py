@@ -139,3 +139,18 @@ def test_a_recorded_rolling_run_carries_the_race_and_its_analysis_finds_the_spin
     got, want = analyze_bag(bag).summary(), run.summary()
     for key in ("race_speed_end_rad_s", "race_spinup_time_s"):
         assert got[key] == pytest.approx(want[key], rel=1e-12), key
+
+
+def test_amb_analyze_draws_the_race_of_rolling_bags(tmp_path):
+    from amb_plant import Config, simulate
+    from amb_plant.analysis import analyze
+    from amb_plant.bag import write_result_bag
+
+    bags = []
+    for model in ("bush", "rolling"):
+        cfg = Config.load("config/case_study.yaml", [f"bearing.model={model}", "sim.duration=0.03", "sim.window=0.01"])
+        bags.append(write_result_bag(simulate(cfg), tmp_path / model))
+    out = analyze(bags, tmp_path / "out")
+    assert out["figures"]["race"] == "fig_race.png" and (tmp_path / "out" / "fig_race.png").stat().st_size > 10_000
+    only_bush = analyze(bags[:1], tmp_path / "bush_out")
+    assert "race" not in only_bush["figures"]
