@@ -1,0 +1,42 @@
+"""Auxiliary bearing models: the contact friction law the kernel is built around (``bearing.model``).
+
+The kernel (amb_plant.kernel) computes the normal force f_c (eq 3) and the slip of the rotor surface
+over the stationary bearing, v = (v_r - v_b).t + Omega R_r, and asks the model two things, compiled and
+inlined (a model costs nothing when it is not chosen):
+
+- ``before_substep(s, fc, v, h, p, mon)``, once per RK4 substep of length h [s], from the state at the
+  substep's start: advances the model's own state (in s and mon) over the substep, adds its slip work
+  [J] to mon[MON_FRICTION_WORK], and returns (slide_sign, hold) for the substep;
+- ``friction(fc, v, slide_sign, hold, p)``: the friction force [N] on the rotor against +t (the rotor
+  gets -ff t, the bearing +ff t) at each RK4 stage.
+
+Models, one module each (index = p[layout.MODEL]): ``bush`` (the paper's), ``rolling`` (an inner race
+spun up by the friction). A third model is one module with these two functions, one line in each
+dispatcher below, its schema entries (amb_plant.params) and its layout rows (amb_plant.layout).
+"""
+
+from __future__ import annotations
+
+from numba import njit
+
+from ..layout import MODEL
+from . import bush, rolling
+
+MODELS = ("bush", "rolling")
+BUSH, ROLLING = range(len(MODELS))
+
+
+@njit(cache=True, inline="always")
+def friction(fc, v, slide_sign, hold, p):
+    """Friction force [N] on the rotor against +t at normal force fc [N] and slip v [m/s] (module doc)."""
+    if p[MODEL] == ROLLING:
+        return rolling.friction(fc, v, slide_sign, hold, p)
+    return bush.friction(fc, v, slide_sign, hold, p)
+
+
+@njit(cache=True, inline="always")
+def before_substep(s, fc, v, h, p, mon):
+    """The model's own state over a substep of h [s] (module doc); returns (slide_sign, hold)."""
+    if p[MODEL] == ROLLING:
+        return rolling.before_substep(s, fc, v, h, p, mon)
+    return bush.before_substep(s, fc, v, h, p, mon)
