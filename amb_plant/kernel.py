@@ -31,7 +31,7 @@ from numba import njit
 
 from amb_controller.pid import pid_update as _pid_update_py
 
-from . import bearings
+from . import bearings, jitcache
 from .contact import contact_force
 from .layout import (  # the layouts of p, s, the monitor and the record rows
     A_H, B_H, C_B, C_M, C_R, DT, ECC, K_B, K_F, K_M, M_B, M_R, MON_COUNT, MON_DIVERGED, MON_IN, MON_LAST_END,
@@ -40,6 +40,8 @@ from .layout import (  # the layouts of p, s, the monitor and the record rows
     R_VYB, R_VYR, R_XB, R_XR, R_YB, R_YR, RACE_ANGLE, RACE_SPEED, V_0, VXB, VXR, VYB, VYR, XB, XR, YB, YR,
 )
 from .magnetic import amb_force
+
+jitcache.check()   # before anything compiled is loaded (numba loads a cache at the first call)
 
 pid_update = njit(cache=True)(_pid_update_py)
 
