@@ -3,14 +3,14 @@
 
 from glob import glob
 
-from setuptools import setup
+from setuptools import find_packages, setup
 
 package_name = "amb_plant"
 
 setup(
     name=package_name,
     version="0.1.0",
-    packages=["amb_plant", "amb_plant.nodes", "amb_controller"],
+    packages=find_packages(include=["amb_plant", "amb_plant.*", "amb_controller", "amb_controller.*"]),
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
