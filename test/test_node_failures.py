@@ -36,7 +36,9 @@ def test_two_concurrent_experiments_on_one_domain_give_the_headless_numbers(doma
 
 def test_a_second_controller_on_the_topics_is_flagged(procs, client, tmp_path):
     summary = tmp_path / "summary.json"
-    plant = procs.node("plant", {**QUIET, "sim.duration": 0.2, "sim.window": 0.1, "exit_at_end": True,
+    # 1 s of logical time (2-4 s of wall time): long enough for DDS to match both controllers both ways on
+    # a loaded machine, so that their answers meet at the plant
+    plant = procs.node("plant", {**QUIET, "sim.duration": 1.0, "sim.window": 0.1, "exit_at_end": True,
                                  "summary_path": str(summary), "diagnostics_period": 0.05, "start_paused": True})
     procs.node("controller", QUIET, name="one")
     procs.node("controller", QUIET, name="two")

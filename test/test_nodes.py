@@ -67,7 +67,9 @@ def test_shock_via_service_then_contact_via_service(procs, client, tmp_path):
 def test_killing_the_controller_applies_the_timeout_policy(procs, client, tmp_path):
     summary = tmp_path / "summary.json"
     # a 1 um unbalance: the rotor is off its unstable open-loop equilibrium once the AMB is off
-    plant = procs.node("plant", {**QUIET, "rotor.eccentricity": 1e-6, "sim.duration": 1.0, "sim.window": 0.1,
+    # 5 s of logical time: lockstep runs at about 5000 ticks/s, so the kill below comes well before the end
+    # even when the service calls that wait for tick 500 are slow
+    plant = procs.node("plant", {**QUIET, "rotor.eccentricity": 1e-6, "sim.duration": 5.0, "sim.window": 0.1,
                                  "exit_at_end": True, "command_timeout": 0.2, "timeout_policy": "zero",
                                  "summary_path": str(summary)})
     controller = procs.node("controller", QUIET)
@@ -81,7 +83,7 @@ def test_killing_the_controller_applies_the_timeout_policy(procs, client, tmp_pa
     controller.wait(10)
     assert wait_exit(plant, 60.0) == 0
     s = read_json(summary)
-    assert s["end"] == "completed" and s["ticks"] == 10000
+    assert s["end"] == "completed" and s["ticks"] == 50000
     assert s["missing_commands"] > 0
     # zero voltage leaves only the AMB's negative bias stiffness: the balanced rotor falls into contact
     assert s["contact_episodes"] >= 1
