@@ -515,6 +515,9 @@ def _unique_names(analyses: list[BagAnalysis]) -> list[str]:
     return out
 
 
+MIN_SLIP = 1e-3   # m/s: a rolling bag's race slips slower than this at the end: no flash profile
+
+
 def analyze(paths: Iterable[str | Path], out_dir: str | Path, cfg: Config | None = None,
             topics: Mapping[str, str] | Iterable[str] | None = None, progress: bool = False,
             overrides: Iterable[str] = ()) -> dict:
@@ -553,9 +556,18 @@ def analyze(paths: Iterable[str | Path], out_dir: str | Path, cfg: Config | None
         figures["race"] = "fig_race.png"
     profiles, flash, which = [], {}, []
     for a, name in zip(analyses, names):
-        f_ss = a.summary()["steady_contact_force_N"]
+        s = a.summary()
+        f_ss = s["steady_contact_force_N"]
         if isinstance(f_ss, float) and math.isfinite(f_ss) and f_ss > 0:
-            res = flash_temperature(a.cfg, f_c=f_ss)
+            omega_c = None          # the bush: flash.omega_c, else Omega
+            if a.cfg["bearing.model"] == "rolling":     # the race's slip at the end, not Omega R_r
+                race = s.get("race_speed_end_rad_s")
+                slip = abs(a.cfg["Omega"] * a.cfg["R_r"] - (race if race is not None else 0.0) * a.cfg["R_b"])
+                if not slip > MIN_SLIP:
+                    flash[name] = {"f_c_N": f_ss, "max_rise_K": 0.0, "slip_speed_m_s": slip}   # rolling: no flash
+                    continue
+                omega_c = slip / a.cfg["R_r"]
+            res = flash_temperature(a.cfg, f_c=f_ss, omega_c=omega_c)
             profiles.append((res.f_c, res.s_over_a, res.temperature_rise_K))
             which.append(name)
             flash[name] = {"f_c_N": res.f_c, "max_rise_K": res.max_rise_K, "max_at_s_over_a": res.max_at_s_over_a}

@@ -13,6 +13,7 @@ import math
 
 import numpy as np
 
+from . import layout as L
 from .commands import CommandProtocol
 from .events import episodes_as_dicts
 from .params import Config
@@ -25,7 +26,7 @@ from .thermal import MaxRiseTable
 from .timing import TickTiming
 
 _FLASH_KEYS = ("R_r", "R_b", "l_b", "E_r", "E_b", "nu_r", "nu_b", "K_r", "K_b", "kappa_r", "kappa_b", "mu", "Omega",
-               "flash.omega_c")
+               "flash.omega_c", "bearing.model")
 
 
 _flash_cache: dict[tuple, MaxRiseTable | None] = {}
@@ -36,7 +37,12 @@ def flash_table(cfg: Config) -> MaxRiseTable | None:
     key = tuple(cfg[k] for k in _FLASH_KEYS)
     if key not in _flash_cache:
         _flash_cache.clear()
-        _flash_cache[key] = MaxRiseTable(cfg) if cfg["flash.omega_c"] or cfg["Omega"] else None
+        table = None
+        if cfg["bearing.model"] == "rolling" and cfg["Omega"]:   # the slip is the race's, not Omega R_r
+            table = MaxRiseTable(cfg, points=13, speeds=np.geomspace(0.01, 2.0 * abs(cfg["Omega"]) * cfg["R_r"], 6))
+        elif cfg["flash.omega_c"] or cfg["Omega"]:
+            table = MaxRiseTable(cfg)
+        _flash_cache[key] = table
     return _flash_cache[key]
 
 
@@ -119,6 +125,17 @@ class PlantRun:
 
     def shock_text(self) -> str:
         return shock_text(self.queued_shock or self.cfg)
+
+    def flash_rise(self, row: np.ndarray) -> float:
+        """Maximum flash rise [K] at a record row's contact force and slip speed: Omega R_r for the bush,
+        |Omega R_r - omega_i R_b| for the rolling model (a race rolling with the rotor: no flash)."""
+        if self.flash_table is None:
+            return 0.0
+        f_c = float(row[L.R_FC])
+        if self.cfg["bearing.model"] != "rolling":
+            return self.flash_table(f_c)
+        slip = abs(self.cfg["Omega"] * self.cfg["R_r"] - float(row[L.R_RACE_SPEED]) * self.cfg["R_b"])
+        return self.flash_table(f_c, slip)
 
     def contact_state(self) -> dict:
         """What ~/contact_state reports (README)."""

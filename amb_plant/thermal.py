@@ -127,16 +127,27 @@ def flash_temperature(cfg: Config, f_c: float | None = None, omega_c: float | No
 
 class MaxRiseTable:
     """Maximum flash rise [K] against normal force, tabulated once on a log grid and interpolated in
-    log-log (the rise grows close to f_c^(3/4)), for a live estimate at a few hundred hertz."""
+    log-log (the rise grows close to f_c^(3/4)), for a live estimate at a few hundred hertz. With
+    ``speeds`` (slip speeds [m/s], increasing) the table is also over the slip speed, for a bearing whose
+    slip is not Omega R_r (the rolling model's spun-up race): ``table(f_c, slip)``."""
 
     def __init__(self, cfg: Config, f_min: float = 10.0, f_max: float = 1.0e6, points: int = 25,
-                 profile_points: int = 41):
+                 profile_points: int = 41, speeds: np.ndarray | None = None):
         self.log_f = np.linspace(math.log(f_min), math.log(f_max), points)
-        self.log_rise = np.log([flash_temperature(cfg, f_c=math.exp(x), points=profile_points).max_rise_K
-                                for x in self.log_f])
+        self.log_v = None if speeds is None else np.log(np.asarray(speeds, dtype=float))
+        omegas = [None] if speeds is None else [v / cfg["R_r"] for v in speeds]
+        self.log_rise = np.log([[flash_temperature(cfg, f_c=math.exp(x), omega_c=w, points=profile_points).max_rise_K
+                                 for x in self.log_f] for w in omegas])
 
-    def __call__(self, f_c: float) -> float:
-        """Maximum rise [K] at normal force ``f_c`` [N] (0 for no contact)."""
+    def __call__(self, f_c: float, slip: float | None = None) -> float:
+        """Maximum rise [K] at normal force ``f_c`` [N] (0 for no contact) and, for a table over speeds, slip
+        speed ``slip`` [m/s] (0 below the table's lowest speed: no sliding, no flash)."""
         if not f_c > 0.0:
             return 0.0
-        return float(math.exp(np.interp(math.log(f_c), self.log_f, self.log_rise)))
+        x = math.log(f_c)
+        if self.log_v is None:
+            return float(math.exp(np.interp(x, self.log_f, self.log_rise[0])))
+        if slip is None or not slip >= math.exp(self.log_v[0]):
+            return 0.0
+        per_speed = [np.interp(x, self.log_f, row) for row in self.log_rise]
+        return float(math.exp(np.interp(math.log(slip), self.log_v, per_speed)))

@@ -154,3 +154,24 @@ def test_amb_analyze_draws_the_race_of_rolling_bags(tmp_path):
     assert out["figures"]["race"] == "fig_race.png" and (tmp_path / "out" / "fig_race.png").stat().st_size > 10_000
     only_bush = analyze(bags[:1], tmp_path / "bush_out")
     assert "race" not in only_bush["figures"]
+
+
+def test_the_flash_rise_follows_the_race_slip():
+    """The rolling model's live flash estimate takes the slip Omega R_r - omega_i R_b: the bush's value with
+    the race at rest, none once it rolls with the rotor, eq 11 at the slip in between (within 1 %)."""
+    from amb_plant import Config
+    from amb_plant import layout as L
+    from amb_plant.plant_run import PlantRun
+    from amb_plant.thermal import flash_temperature
+
+    bush = PlantRun(Config.load("config/case_study.yaml", []), "lockstep")
+    rolling = PlantRun(Config.load("config/case_study.yaml", ["bearing.model=rolling"]), "lockstep")
+    row = np.zeros(len(L.REC_COLUMNS))
+    row[L.R_FC] = 15e3
+    assert rolling.flash_rise(row) == pytest.approx(bush.flash_rise(row), rel=0.01)
+    row[L.R_RACE_SPEED] = ROLLING
+    assert rolling.flash_rise(row) == 0.0
+    row[L.R_RACE_SPEED] = 500.0
+    slip = V_R - 500.0 * R_B
+    direct = flash_temperature(rolling.cfg, f_c=15e3, omega_c=slip / R_R).max_rise_K
+    assert rolling.flash_rise(row) == pytest.approx(direct, rel=0.01)

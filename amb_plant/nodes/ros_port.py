@@ -125,7 +125,7 @@ class RosPort:
                 rec.write(I.STATE, ns, data)
         if row[L.R_CONTACT] > 0.0 and run.flash_table is not None and k % self.every.flash == 0:
             ns = I.stamp_ns(k, run.rate)
-            data = self.enc_temperature.encode(ns, self.flash_ambient + run.flash_table(float(row[L.R_FC])), 0.0)
+            data = self.enc_temperature.encode(ns, self.flash_ambient + run.flash_rise(row), 0.0)
             self.pub_flash.publish(data)
             if rec is not None:
                 rec.write(I.FLASH, ns, data)
