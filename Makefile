@@ -27,7 +27,7 @@ demo: setup
 	    --json > out/experiment_$${case%%:*}.json || exit 1; \
 	done
 	$(BIN)/amb analyze $(foreach c,$(CASES),out/bags/$(firstword $(subst :, ,$(c)))) --out out
-	$(BIN)/amb sweep --config config/case_study.yaml --out out/sweep
+	$(BIN)/amb sweep --config config/case_study.yaml --out out/sweep --force
 
 test: setup
 	$(BIN)/python -m pytest -q test

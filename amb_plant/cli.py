@@ -10,22 +10,32 @@ from pathlib import Path
 from .analysis import add_parser as add_analyze_parser
 from .bag_repair import add_parser as add_bag_parser
 from .bag import BagError
-from .events import OUTCOMES
 from .exitcodes import CONTROLLER_LOST, FAILED, INTERRUPTED, OK
 from .jsonio import dumps
 from .params import SCHEMA, Config, ParameterError
+from .study import StudyError
+from .study.cli import add_parser as add_sweep_parser
 
 DEFAULT_CONFIG = Path(__file__).resolve().parent.parent / "config" / "case_study.yaml"
 END_CODES = {"completed": OK, "interrupted": INTERRUPTED, "diverged": FAILED}  # amb sim's exit code by summary end
 NODES = ("plant", "controller")
 
 
-def _config(args) -> Config:
+def config_path(args) -> Path | None:
+    """--config, else config/case_study.yaml when there is one (a source checkout), else the defaults."""
+    return args.config if args.config else (DEFAULT_CONFIG if DEFAULT_CONFIG.is_file() else None)
+
+
+def config_overrides(args) -> list[str]:
+    """--set items, then --duration as sim.duration."""
     overrides = list(args.set or [])
     if getattr(args, "duration", None) is not None:
         overrides.append(f"sim.duration={args.duration}")
-    path = args.config if args.config else (DEFAULT_CONFIG if DEFAULT_CONFIG.is_file() else None)
-    return Config.load(path, overrides)
+    return overrides
+
+
+def _config(args) -> Config:
+    return Config.load(config_path(args), config_overrides(args))
 
 
 def _common(p: argparse.ArgumentParser) -> None:
@@ -119,30 +129,6 @@ def cmd_flash(args) -> int:
     return 0
 
 
-def cmd_sweep(args) -> int:
-    from .sweep import parse_grid, sweep
-
-    cfg = _config(args)
-    betas = parse_grid(args.beta, "beta")
-    speeds = parse_grid(args.V, "V") if args.V else [cfg["V"]]
-    if args.jobs is not None and args.jobs < 1:
-        raise ParameterError(f"--jobs {args.jobs}: allowed an integer >= 1")
-    from .preflight import check
-
-    for line in [*cfg.notes, *check(cfg)]:
-        warn(line)
-    result = sweep(cfg, betas, speeds, jobs=args.jobs, progress=not args.json)
-    js, png = result.save(args.out)
-    counts = {o: sum(p["outcome"] == o for p in result.points) for o in OUTCOMES}
-    if args.json:
-        print(dumps({"complete": result.complete, "points": len(result.points), "outcomes": counts,
-                     "json": str(js), "figure": str(png)}))
-    else:
-        print(f"{len(result.points)} runs{'' if result.complete else ' (interrupted)'}: "
-              + ", ".join(f"{k} {v}" for k, v in counts.items()) + f"\nwrote {js} and {png}")
-    return 0 if result.complete else INTERRUPTED
-
-
 def run_node(name: str, ros_args: list[str]) -> int:
     """Run the plant or controller node with ``ros_args`` (everything after the node name, untouched; a
     leading ``--`` is dropped, so ``amb plant -- --ros-args ...`` works too)."""
@@ -230,15 +216,7 @@ def build_parser() -> argparse.ArgumentParser:
     _common(p)
     p.add_argument("--plot", type=Path, metavar="PNG", help="write the figure 5 style profile")
     p.set_defaults(func=cmd_flash)
-    p = sub.add_parser("sweep", help="outcome map over beta (and V), in parallel")
-    _common(p)
-    p.add_argument("--beta", default="-180:165:15",
-                   help="angles [deg]: start:stop:step or a list (default -180:165:15)")
-    p.add_argument("--V", help="speeds [m/s]: start:stop:step or a list (default: initial.speed)")
-    p.add_argument("--duration", type=float, help="simulated time per run [s]")
-    p.add_argument("--jobs", type=int, help="worker processes (default: all cores)")
-    p.add_argument("--out", type=Path, default=Path("out"), help="directory for sweep.json and sweep.png")
-    p.set_defaults(func=cmd_sweep)
+    add_sweep_parser(sub, _common)
     for name, what in (("plant", "the plant node"), ("controller", "the controller node (PID + harmonic)")):
         p = sub.add_parser(name, help=f"run {what}: amb {name} [--ros-args -p key:=value ...]")
         p.add_argument("ros_args", nargs=argparse.REMAINDER, help="ROS arguments, e.g. --ros-args -p mode:=realtime")
@@ -274,7 +252,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except (ParameterError, BagError) as exc:
+    except (ParameterError, BagError, StudyError) as exc:
         print(f"amb: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -252,20 +252,15 @@ class Config(Mapping[str, Any]):
         return Config({**self._given, **changes})
 
     @classmethod
-    def load(cls, path: str | Path | None = None, overrides: Iterable[str] = ()) -> "Config":
-        """Defaults, then the YAML file at ``path``, then ``key=value`` strings (values parsed as YAML)."""
+    def load(cls, path: str | Path | None = None, overrides: Iterable[str] = (), skip: Iterable[str] = ()) -> "Config":
+        """Defaults, then the YAML file at ``path`` (less its top-level sections ``skip``, which the caller
+        reads, such as amb sweep's ``study:``), then ``key=value`` strings (values parsed as YAML)."""
         values: dict[str, Any] = {}
         if path is not None:
-            path = Path(path)
-            if not path.is_file():
-                raise ParameterError(f"config file {str(path)!r} does not exist")
-            try:
-                tree = yaml.safe_load(path.read_text(encoding="utf-8")) or {}
-            except (yaml.YAMLError, UnicodeDecodeError, OSError) as exc:
-                raise ParameterError(f"config file {str(path)!r} is not readable YAML: {_one_line(exc)}") from None
-            if not isinstance(tree, Mapping):
-                raise ParameterError(f"config file {str(path)!r} must hold a mapping of sections")
-            values.update(flatten(tree))
+            tree = read_yaml(path)
+            if "study" in tree and "study" not in set(skip):
+                raise ParameterError(f"config file {str(path)!r}: its study: section is read by amb sweep only")
+            values.update(flatten({k: v for k, v in tree.items() if k not in set(skip)}))
         for item in overrides:
             key, sep, text = item.partition("=")
             if not sep:
@@ -276,6 +271,20 @@ class Config(Mapping[str, Any]):
             except yaml.YAMLError as exc:
                 raise ParameterError(f"--set {item!r}: the value is not valid YAML: {_one_line(exc)}") from None
         return cls(values)
+
+
+def read_yaml(path: str | Path) -> Mapping[str, Any]:
+    """The mapping of sections in a YAML configuration file; ParameterError if missing or not one."""
+    path = Path(path)
+    if not path.is_file():
+        raise ParameterError(f"config file {str(path)!r} does not exist")
+    try:
+        tree = yaml.safe_load(path.read_text(encoding="utf-8")) or {}
+    except (yaml.YAMLError, UnicodeDecodeError, OSError) as exc:
+        raise ParameterError(f"config file {str(path)!r} is not readable YAML: {_one_line(exc)}") from None
+    if not isinstance(tree, Mapping):
+        raise ParameterError(f"config file {str(path)!r} must hold a mapping of sections")
+    return tree
 
 
 def _parse_value(spec: Param, text: str) -> Any:

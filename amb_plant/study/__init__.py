@@ -1,0 +1,31 @@
+"""Touchdown probability studies: outcome probabilities over grid axes and uncertain inputs, on Dask.
+
+``amb sweep`` is the command line (study.cli). In Python::
+
+    from amb_plant import Config
+    from amb_plant.study import build, run_study, read_samples
+    spec = build(axes=["beta=-180:165:45"], vary=["mu=uniform:0.05:0.15"], samples=32, sampler="sobol")
+    result = run_study(spec, Config({}), "out/study", workers=2)   # result.cells: per-cell statistics
+
+Modules: spec (the definition and its validation), design (each sample's inputs), runs (one task),
+engine (Dask, batching, resume), store (the files), stats (Wilson intervals, quantiles), figures.
+The face is lazy: importing this package loads neither scipy nor Dask.
+"""
+
+from importlib import import_module
+
+
+class StudyError(ValueError):
+    """A study definition, or the study already on disk, is refused (one line naming what and why)."""
+
+
+_FACE = {"build": "spec", "StudySpec": "spec", "Distribution": "spec", "run_study": "engine",
+         "StudyResult": "engine", "read_samples": "store", "cell_stats": "stats", "wilson": "stats"}
+
+__all__ = sorted([*_FACE, "StudyError"])
+
+
+def __getattr__(name: str):
+    if name in _FACE:
+        return getattr(import_module(f".{_FACE[name]}", __name__), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

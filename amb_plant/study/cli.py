@@ -1,0 +1,77 @@
+"""``amb sweep``: a study from the command line and the configuration's ``study:`` section (study.spec)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from ..exitcodes import INTERRUPTED, OK
+from ..jsonio import dumps
+from ..params import Config, read_yaml
+
+DEFAULT_BETA = "-180:165:15"
+
+
+def add_parser(subparsers, common) -> argparse.ArgumentParser:
+    """Register ``amb sweep`` (``common`` adds --config, --set and --json)."""
+    p = subparsers.add_parser(
+        "sweep", help="outcome probabilities over grid axes and uncertain inputs, on Dask",
+        description="Touchdown study: every cell of the grid axes (default beta = -180:165:15 deg) run "
+                    "--samples times with the --vary inputs drawn from their distributions.")
+    common(p)
+    p.add_argument("--axis", action="append", default=[], metavar="KEY=GRID",
+                   help="grid axis over a key or paper symbol: start:stop:step or a list (beta=-180:165:15, "
+                        "V=0.1,0.2,0.3); repeatable, the first is the figures' x")
+    p.add_argument("--beta", help=f"shorthand for --axis beta=... [deg] (default {DEFAULT_BETA} without axes)")
+    p.add_argument("--V", help="shorthand for --axis V=... [m/s]")
+    p.add_argument("--vary", action="append", default=[], metavar="KEY=DIST",
+                   help="uncertain input: uniform:LO:HI, loguniform:LO:HI, normal:MEAN:SD or lognormal:MEDIAN:S "
+                        "in the key's SI unit (mu=uniform:0.05:0.15, k_b=lognormal:2e8:0.2); repeatable")
+    p.add_argument("--samples", type=int, help="samples per cell (default 1, or the study: section's)")
+    p.add_argument("--sampler", help="mc (default), lhs or sobol (scipy.stats.qmc)")
+    p.add_argument("--seed", type=int, help="study seed: each sample's inputs follow from (seed, cell, index)")
+    p.add_argument("--duration", type=float, help="simulated time per run [s]")
+    p.add_argument("--workers", "--jobs", type=int, dest="workers",
+                   help="worker processes of the local Dask cluster (default: all cores)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="an existing Dask scheduler, e.g. tcp://host:8786 (default: DASK_SCHEDULER_ADDRESS if "
+                        "set, else a local cluster)")
+    p.add_argument("--batch", type=int, help="samples per Dask task (default: about 2 s of work each)")
+    p.add_argument("--resume", action="store_true", help="continue the study in --out (same definition)")
+    p.add_argument("--force", action="store_true", help="replace the study in --out (its files only)")
+    p.add_argument("--out", type=Path, default=Path("out/sweep"),
+                   help="directory for study.json, samples.jsonl, sweep.json and the figures (default out/sweep)")
+    p.set_defaults(func=cmd_sweep)
+    return p
+
+
+def cmd_sweep(args) -> int:
+    from .engine import run_study
+    from .spec import build
+
+    from ..cli import config_overrides, config_path
+
+    path = config_path(args)
+    base = Config.load(path, config_overrides(args), skip=("study",))
+    section = read_yaml(path).get("study") if path is not None else None
+    axes = list(args.axis)
+    for name, text in (("beta", args.beta), ("V", args.V)):
+        if text is not None:
+            axes.append(f"{name}={text}")
+    if not axes and not (section or {}).get("axes"):
+        axes = [f"beta={DEFAULT_BETA}"]
+    spec = build(section, axes=axes, vary=args.vary, samples=args.samples, sampler=args.sampler, seed=args.seed)
+    for line in [*base.notes, *spec.notes, *spec.validate(base)]:
+        print(f"amb: warning: {line}", file=sys.stderr)
+    result = run_study(spec, base, args.out, workers=args.workers, scheduler=args.scheduler, batch=args.batch,
+                       resume=args.resume, force=args.force, progress=not args.json)
+    totals = {e: sum(c["events"][e]["count"] for c in result.cells) for e in result.cells[0]["events"]}
+    if args.json:
+        print(dumps({"complete": result.complete, "samples": len(result.rows), "samples_total": spec.total,
+                     "cells": len(result.cells), "events": totals, "files": [str(f) for f in result.files]}))
+    else:
+        print(f"{len(result.rows)} of {spec.total} runs{'' if result.complete else ' (interrupted: --resume goes on)'}"
+              f" in {len(result.cells)} cells: " + ", ".join(f"{k} {v}" for k, v in totals.items() if v)
+              + "\nwrote " + ", ".join(map(str, result.files)))
+    return OK if result.complete else INTERRUPTED

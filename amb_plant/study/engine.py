@@ -1,0 +1,159 @@
+"""Running a study on Dask: batches of samples as tasks, results streamed to disk, resumable.
+
+By default a ``distributed.LocalCluster`` on this machine (``workers`` processes of one thread, on
+127.0.0.1, no dashboard); ``scheduler`` (or the DASK_SCHEDULER_ADDRESS environment variable) runs the
+same study on an existing cluster, whose workers must have amb_plant installed. Every worker loads the
+compiled kernel once before the first task (runs.warm_up). Samples go out in batches of ``batch`` (by
+default about TASK_SECONDS of work each, estimated from the duration), so Dask's per-task cost stays
+small; each finished batch is appended to samples.jsonl before the next result is taken. Ctrl-C cancels
+what is queued and keeps what finished; ``resume`` runs only the samples not yet on disk.
+"""
+
+from __future__ import annotations
+
+import itertools
+import logging
+import math
+import os
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from tqdm import tqdm
+
+from ..jsonio import dumps
+from ..params import Config
+from . import design, figures
+from .runs import Item, run_batch, warm_up
+from .spec import StudyError, StudySpec
+from .stats import cell_stats
+from .store import FIGURES, SUMMARY, Store
+
+TASK_SECONDS = 2.0     # aimed work per task [s]
+RTF_ESTIMATE = 30.0    # headless real-time factor assumed for sizing batches
+MAX_BATCH = 256
+IN_FLIGHT = 3        # tasks queued per worker (the rest are made as these finish: memory stays flat)
+
+
+@dataclass
+class StudyResult:
+    """What a study left in ``out``: the spec, every sample row, the per-cell statistics."""
+
+    spec: StudySpec
+    out: Path
+    rows: list[dict[str, Any]]
+    cells: list[dict[str, Any]]
+    complete: bool
+    files: list[Path]
+
+
+def auto_batch(base: Config, remaining: int, workers: int) -> int:
+    """Samples per task: about TASK_SECONDS of work, and at least four tasks per worker when there are enough."""
+    per_sample = base["sim.duration"] / RTF_ESTIMATE
+    by_time = max(1, int(TASK_SECONDS / per_sample))
+    return max(1, min(MAX_BATCH, by_time, math.ceil(remaining / (4 * max(workers, 1)))))
+
+
+def pending(spec: StudySpec, done: set[tuple[int, int]], batch: int) -> Iterator[list[Item]]:
+    """The samples not in ``done``, in cell and index order, as lists of at most ``batch`` items."""
+    items: list[Item] = []
+    for cell in range(len(spec.cells)):
+        todo = [i for i in range(spec.samples) if (cell, i) not in done]
+        if not todo:
+            continue
+        values = design.inputs(spec, cell, todo[0], todo[-1] + 1)
+        for i in todo:
+            items.append((cell, i, values[i - todo[0]]))
+            if len(items) == batch:
+                yield items
+                items = []
+    if items:
+        yield items
+
+
+def client_for(scheduler: str | None, workers: int | None):
+    """A distributed.Client: on ``scheduler`` (or DASK_SCHEDULER_ADDRESS) if given, else on a new LocalCluster."""
+    from distributed import Client, LocalCluster
+
+    address = scheduler or os.environ.get("DASK_SCHEDULER_ADDRESS")
+    if address:
+        if workers is not None:
+            raise StudyError("--workers sizes the local cluster: not allowed with --scheduler / DASK_SCHEDULER_ADDRESS")
+        try:
+            return Client(address, timeout=10)
+        except OSError as err:
+            raise StudyError(f"--scheduler {address!r}: cannot connect: {err}") from None
+    n = workers or os.cpu_count() or 1
+    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
+                           dashboard_address=None, silence_logs=logging.ERROR)
+    return Client(cluster)
+
+
+def run_study(spec: StudySpec, base: Config, out: str | Path, *, workers: int | None = None,
+              scheduler: str | None = None, batch: int | None = None, resume: bool = False, force: bool = False,
+              progress: bool = True, client=None) -> StudyResult:
+    """Run (or resume) ``spec`` from ``base`` into ``out`` (module doc); returns when every sample is done or
+    on Ctrl-C (``complete`` False). ``client``: an existing distributed.Client to use (left open)."""
+    if workers is not None and workers < 1:
+        raise StudyError(f"--workers {workers}: allowed an integer >= 1")
+    if batch is not None and batch < 1:
+        raise StudyError(f"--batch {batch}: allowed an integer >= 1")
+    store = Store(Path(out), spec, base, resume=resume, force=force)
+    own = client is None
+    complete = False
+    bar = tqdm(total=spec.total, initial=len(store.done), unit="run", desc="study", disable=not progress,
+               smoothing=0.05)
+    try:
+        remaining = spec.total - len(store.done)
+        if remaining:
+            from distributed import as_completed
+
+            client = client if client is not None else client_for(scheduler, workers)
+            n_workers = max(1, len(client.scheduler_info(n_workers=-1)["workers"]))
+            client.run(warm_up)
+            shared = client.scatter(base, broadcast=True)
+            tasks = pending(spec, store.done, batch or auto_batch(base, remaining, n_workers))
+            flowing = as_completed(with_results=True, loop=client.loop)
+            for items in itertools.islice(tasks, IN_FLIGHT * n_workers):
+                flowing.add(client.submit(run_batch, shared, items, pure=False))
+            try:
+                for _, rows in flowing:
+                    store.append(rows)
+                    bar.update(len(rows))
+                    items = next(tasks, None)
+                    if items is not None:
+                        flowing.add(client.submit(run_batch, shared, items, pure=False))
+            except BaseException:
+                client.cancel(list(flowing.futures))
+                raise
+        complete = True
+    except KeyboardInterrupt:
+        pass
+    except BaseException:
+        summarize(spec, store.root, store.rows, False)
+        raise
+    finally:
+        bar.close()
+        store.close()
+        if own and client is not None:
+            cluster = client.cluster
+            client.close()
+            if cluster is not None:
+                cluster.close()
+    return summarize(spec, store.root, store.rows, complete)
+
+
+def summarize(spec: StudySpec, out: Path, rows: list[dict[str, Any]], complete: bool) -> StudyResult:
+    """Write sweep.json (the study, per-cell statistics) and the figures from ``rows``."""
+    cells = cell_stats(spec, rows)
+    path = out / SUMMARY
+    path.write_text(dumps({"complete": complete, "samples_done": len(rows), "samples_total": spec.total,
+                           "study": spec.as_dict(), "samples_file": "samples.jsonl", "cells": cells}, indent=1))
+    files = [path]
+    if figures.drawable(spec):
+        prob, force = (out / name for name in FIGURES)
+        figures.probability_figure(spec, cells, prob)
+        figures.peak_force_figure(spec, cells, force)
+        files += [prob, force]
+    return StudyResult(spec, out, rows, cells, complete, files)

@@ -1,0 +1,35 @@
+"""One task of a study: a batch of samples run headless, one after another, in one process.
+
+This is what a Dask worker executes (and what the sequential baseline of bench/bench_study.py calls
+directly). A sample row holds its cell and index, its inputs under their schema keys [SI] and the outputs
+OUTPUTS, so that samples.jsonl can be re-analysed without this package.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+from ..params import Config
+
+OUTPUTS = ("outcome", "stator_contact", "peak_contact_force_N", "steady_contact_force_N", "contact_episodes",
+           "max_displacement_m", "end")
+Item = tuple[int, int, dict[str, float]]  # (cell, sample index, inputs)
+
+
+def run_batch(base: Config, items: Sequence[Item]) -> list[dict[str, Any]]:
+    """Run every item from ``base`` with its inputs; one row per item, in order."""
+    from ..simulator import simulate
+
+    rows = []
+    for cell, index, values in items:
+        s = simulate(base.with_values(values)).summary()
+        rows.append({"cell": cell, "sample": index, **values, **{k: s[k] for k in OUTPUTS}})
+    return rows
+
+
+def warm_up() -> None:
+    """Load the compiled kernel (numba's cache, or a compile) so that no sample pays for it."""
+    from ..simulator import simulate
+
+    simulate(Config({"sim.duration": 1e-3, "sim.window": 1e-3}))

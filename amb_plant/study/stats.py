@@ -1,0 +1,62 @@
+"""Per-cell statistics of a study: outcome probabilities with Wilson intervals, force and episode quantiles.
+
+The probability of an event in a cell is its count over the cell's samples, with the Wilson score interval
+at CONFIDENCE (scipy.stats.binomtest(...).proportion_ci(method="wilson")): unlike the normal approximation
+it stays inside [0, 1] and is not empty at 0 or n counts. Events: every outcome (events.OUTCOMES, which
+partition the samples) and stator contact, which may come with any outcome.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from scipy.stats import binomtest
+
+from ..events import OUTCOMES
+from .spec import StudySpec
+
+CONFIDENCE = 0.95
+STATOR = "stator contact"
+EVENTS = (*OUTCOMES, STATOR)
+QUANTILES = (5, 50, 95)   # percent: the p5 / p50 / p95 of peak force and episode count
+WIDE = 0.2                # an interval wider than this is marked in the figures
+
+
+def wilson(k: int, n: int, confidence: float = CONFIDENCE) -> tuple[float, float]:
+    """Wilson score interval of a proportion k / n (n >= 1)."""
+    ci = binomtest(k, n).proportion_ci(confidence_level=confidence, method="wilson")
+    return float(ci.low), float(ci.high)
+
+
+def _hit(event: str, row: dict[str, Any]) -> bool:
+    return bool(row["stator_contact"]) if event == STATOR else row["outcome"] == event
+
+
+def cell_stats(spec: StudySpec, rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
+    """One dict per cell (cell order): its axis values, samples n, and per event count, p, ci_low, ci_high
+    (None for a cell without samples), then p5/p50/p95 of the peak contact force [N] and episode count."""
+    by_cell: list[list[dict[str, Any]]] = [[] for _ in spec.cells]
+    for r in rows:
+        by_cell[r["cell"]].append(r)
+    out = []
+    for cell, (grid, members) in enumerate(zip(spec.cells, by_cell)):
+        n = len(members)
+        entry: dict[str, Any] = {"cell": cell, **grid, "samples": n, "events": {}}
+        for event in EVENTS:
+            k = sum(_hit(event, r) for r in members)
+            lo, hi = wilson(k, n) if n else (None, None)
+            entry["events"][event] = {"count": k, "p": k / n if n else None, "ci_low": lo, "ci_high": hi}
+        for name, key in (("peak_force_N", "peak_contact_force_N"), ("episodes", "contact_episodes")):
+            values = np.array([r[key] for r in members], dtype=float)
+            q = np.percentile(values, QUANTILES) if n else [None] * len(QUANTILES)
+            entry[name] = {f"p{p}": (float(v) if v is not None else None) for p, v in zip(QUANTILES, q)}
+        out.append(entry)
+    return out
+
+
+def grid_of(spec: StudySpec, cells: Sequence[dict[str, Any]], value) -> np.ndarray:
+    """``value(cell_entry)`` (None -> nan) as an array of spec.shape (cells in row-major order)."""
+    flat = np.array([np.nan if (v := value(c)) is None else v for c in cells], dtype=float)
+    return flat.reshape(spec.shape or (1,))
