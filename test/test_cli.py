@@ -9,6 +9,8 @@ import time
 import numpy as np
 import pytest
 
+from amb_plant.events import OUTCOMES
+
 SIM_KEYS = {"peak_contact_force_N", "steady_contact_force_N", "contact_episodes", "in_contact_at_end", "outcome",
             "phase_lag_deg", "orbit_radius_m", "max_displacement_m", "ticks", "sim_time_s", "wall_time_s",
             "realtime_factor", "diverged_at_s", "beyond_amb_clearance", "beyond_contact_law", "warnings", "end",
@@ -138,11 +140,12 @@ def test_sweep_writes_map_json_and_figure(tmp_path):
     proc = amb("sweep", "--beta=-135,135", "--V", "0.2", "--duration", "0.05", "--set", "sim.window=0.02",
                "--jobs", "2", "--out", str(tmp_path), "--json")
     summary = json.loads(proc.stdout)
-    assert summary["complete"] and summary["points"] == 2
+    assert summary["complete"] and summary["samples"] == 2 == sum(summary["events"][o] for o in OUTCOMES)
     data = json.loads((tmp_path / "sweep.json").read_text())
-    assert sorted(p["beta_deg"] for p in data["points"]) == [-135.0, 135.0]
-    assert all(p["peak_contact_force_N"] > 1e3 for p in data["points"])
-    assert (tmp_path / "sweep.png").stat().st_size > 10_000
+    assert [c["initial.beta_deg"] for c in data["cells"]] == [-135.0, 135.0]
+    assert all(c["peak_force_N"]["p50"] > 1e3 for c in data["cells"])
+    for name in ("probability.png", "peak_force.png"):
+        assert (tmp_path / name).stat().st_size > 10_000
 
 
 def test_params_lists_every_key_with_units():

@@ -48,7 +48,7 @@ def add_parser(subparsers, common) -> argparse.ArgumentParser:
 
 def cmd_sweep(args) -> int:
     from .engine import run_study
-    from .spec import build
+    from .spec import build, parse_grid
 
     from ..cli import config_overrides, config_path
 
@@ -58,6 +58,7 @@ def cmd_sweep(args) -> int:
     axes = list(args.axis)
     for name, text in (("beta", args.beta), ("V", args.V)):
         if text is not None:
+            parse_grid(text, name)  # its error names --beta / --V as typed
             axes.append(f"{name}={text}")
     if not axes and not (section or {}).get("axes"):
         axes = [f"beta={DEFAULT_BETA}"]

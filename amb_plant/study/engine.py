@@ -121,8 +121,7 @@ def run_study(spec: StudySpec, base: Config, out: str | Path, *, workers: int | 
                 for _, rows in flowing:
                     store.append(rows)
                     bar.update(len(rows))
-                    items = next(tasks, None)
-                    if items is not None:
+                    for items in itertools.islice(tasks, 1):
                         flowing.add(client.submit(run_batch, shared, items, pure=False))
             except BaseException:
                 client.cancel(list(flowing.futures))

@@ -224,7 +224,7 @@ def build(section: Mapping[str, Any] | None = None, *, axes: Iterable[str] = (),
     n = section.get("samples", 1) if samples is None else samples
     if isinstance(n, bool) or not isinstance(n, int) or n < 1:
         raise StudyError(f"samples = {n!r}: allowed an integer >= 1")
-    notes = ()
+    notes: tuple[str, ...] = ()
     if n > 1 and not dists:
         notes = (f"samples = {n} with nothing varied: every sample of a cell is the same run",)
     kind = section.get("sampler", "mc") if sampler is None else sampler
