@@ -139,7 +139,9 @@ def test_two_workers_one_worker_and_a_resume_give_the_same_bits(sequential, tmp_
         two = run_study(SPEC, BASE, tmp_path / "two", batch=2, progress=False, client=client)
     assert two.complete and len(two.rows) == SPEC.total
     one = run_study(SPEC, BASE, tmp_path / "one", workers=1, batch=3, progress=False)
-    assert _rows(tmp_path / "two") == _rows(tmp_path / "one") == json.loads(json.dumps(sequential))
+    run_study(SPEC, BASE, tmp_path / "here", workers=0, progress=False)  # in this process, without Dask
+    assert _rows(tmp_path / "two") == _rows(tmp_path / "one") == _rows(tmp_path / "here") == \
+        json.loads(json.dumps(sequential))
     outcomes = {r["outcome"] for r in sequential}
     assert len(outcomes) > 1, outcomes  # the study is not trivially constant
     for cell in one.cells:
@@ -184,7 +186,7 @@ def _amb(*args, **kw):
 def test_cli_refuses_bad_studies_in_one_line(tmp_path):
     for args, words in ((["--vary", "e=normal:0.2e-3:0.1e-3"], ["--vary e=", "outside e's allowed range"]),
                         (["--axis", "beta"], ["--axis 'beta' must look like KEY=VALUES"]),
-                        (["--workers", "0"], ["--workers 0"])):
+                        (["--workers", "-1"], ["--workers -1", "allowed an integer >= 0"])):
         proc = _amb("sweep", *args, "--out", str(tmp_path / "x"))
         assert proc.returncode == 2, proc.stderr
         line, = proc.stderr.splitlines()

@@ -33,7 +33,8 @@ def add_parser(subparsers, common) -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, help="study seed: each sample's inputs follow from (seed, cell, index)")
     p.add_argument("--duration", type=float, help="simulated time per run [s]")
     p.add_argument("--workers", "--jobs", type=int, dest="workers",
-                   help="worker processes of the local Dask cluster (default: all cores)")
+                   help="worker processes of the local Dask cluster (default: all cores; 0: in this process, "
+                        "without Dask)")
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="an existing Dask scheduler, e.g. tcp://host:8786 (default: DASK_SCHEDULER_ADDRESS if "
                         "set, else a local cluster)")

@@ -1,13 +1,16 @@
 """Running a study on Dask: batches of samples as tasks, results streamed to disk, resumable.
 
 By default a ``distributed.LocalCluster`` on this machine (``workers`` processes of one thread, on
-127.0.0.1, no dashboard); ``scheduler`` (or the DASK_SCHEDULER_ADDRESS environment variable) runs the
-same study on an existing cluster, whose workers must have amb_plant installed. Every worker loads the
-compiled kernel once before the first task (runs.warm_up). Samples go out in batches of ``batch`` (by
-default about TASK_SECONDS of work each, estimated from the duration), so Dask's per-task cost stays
-small; each finished batch is appended to samples.jsonl before the next result is taken. Ctrl-C cancels
-what is queued and keeps what finished; ``resume`` runs only the samples not yet on disk.
-"""
+127.0.0.1, no dashboard); ``scheduler`` (or the DASK_SCHEDULER_ADDRESS environment variable) runs the same
+study on an existing cluster, whose workers must have amb_plant installed. Every worker loads the compiled
+kernel once before the first task (runs.warm_up). The local cluster's workers run without Dask's
+MALLOC_TRIM_THRESHOLD_ (its default 65536 makes glibc map and unmap the few MB every run allocates: 13 %
+slower per run, measured), which suits a worker whose memory does not grow. Samples go out in batches of
+``batch`` (by default about TASK_SECONDS of work each, estimated from the duration), so Dask's per-task cost
+stays small; each finished batch is appended to samples.jsonl before the next result is taken. Ctrl-C
+cancels what is queued and keeps what finished; ``resume`` runs only the samples not yet on disk.
+``workers=0`` runs the same batches in this process, without Dask (for a debugger, and the benchmark's
+baseline)."""
 
 from __future__ import annotations
 
@@ -33,6 +36,8 @@ from .store import FIGURES, SUMMARY, Store
 TASK_SECONDS = 2.0     # aimed work per task [s]
 RTF_ESTIMATE = 30.0    # headless real-time factor assumed for sizing batches
 MAX_BATCH = 256
+TASKS_PER_WORKER = 16  # at least, when there are enough samples: the last tasks leave little idle time
+TRIM = "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_"
 IN_FLIGHT = 3        # tasks queued per worker (the rest are made as these finish: memory stays flat)
 
 
@@ -49,10 +54,11 @@ class StudyResult:
 
 
 def auto_batch(base: Config, remaining: int, workers: int) -> int:
-    """Samples per task: about TASK_SECONDS of work, and at least four tasks per worker when there are enough."""
+    """Samples per task: at most about TASK_SECONDS of work, and at least TASKS_PER_WORKER tasks per worker
+    when there are enough samples."""
     per_sample = base["sim.duration"] / RTF_ESTIMATE
     by_time = max(1, int(TASK_SECONDS / per_sample))
-    return max(1, min(MAX_BATCH, by_time, math.ceil(remaining / (4 * max(workers, 1)))))
+    return max(1, min(MAX_BATCH, by_time, math.ceil(remaining / (TASKS_PER_WORKER * max(workers, 1)))))
 
 
 def pending(spec: StudySpec, done: set[tuple[int, int]], batch: int) -> Iterator[list[Item]]:
@@ -84,48 +90,81 @@ def client_for(scheduler: str | None, workers: int | None):
             return Client(address, timeout=10)
         except OSError as err:
             raise StudyError(f"--scheduler {address!r}: cannot connect: {err}") from None
+    import dask
+
     n = workers or os.cpu_count() or 1
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-                           dashboard_address=None, silence_logs=logging.ERROR)
+    with dask.config.set({TRIM: None}):  # module doc
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
+                               dashboard_address=None, silence_logs=logging.ERROR)
     return Client(cluster)
+
+
+def shutdown(client) -> None:
+    """Close a client of client_for and the local cluster it started, if any."""
+    cluster = client.cluster
+    client.close()
+    if cluster is not None:
+        cluster.close()
+
+
+def execute(spec: StudySpec, base: Config, store: Store, client=None, *, batch: int | None = None,
+            bar=None) -> None:
+    """Run the samples ``store`` does not hold yet and append them to it: as tasks on ``client`` (a
+    distributed.Client), or one batch after another in this process when ``client`` is None. Ctrl-C
+    (KeyboardInterrupt) cancels the queued tasks and propagates; what finished is in ``store``."""
+    remaining = spec.total - len(store.done)
+    if not remaining:
+        return
+    if client is None:
+        warm_up()
+        for items in pending(spec, store.done, batch or auto_batch(base, remaining, 1)):
+            rows = run_batch(base, items)
+            store.append(rows)
+            if bar is not None:
+                bar.update(len(rows))
+        return
+    from distributed import as_completed
+
+    n_workers = max(1, len(client.scheduler_info(n_workers=-1)["workers"]))
+    client.run(warm_up)
+    shared = client.scatter(base, broadcast=True)
+    tasks = pending(spec, store.done, batch or auto_batch(base, remaining, n_workers))
+    flowing = as_completed(with_results=True, loop=client.loop)
+    for items in itertools.islice(tasks, IN_FLIGHT * n_workers):
+        flowing.add(client.submit(run_batch, shared, items, pure=False))
+    try:
+        for _, rows in flowing:
+            store.append(rows)
+            if bar is not None:
+                bar.update(len(rows))
+            for items in itertools.islice(tasks, 1):
+                flowing.add(client.submit(run_batch, shared, items, pure=False))
+    except BaseException:
+        client.cancel(list(flowing.futures))
+        raise
+    finally:
+        shared.release()
 
 
 def run_study(spec: StudySpec, base: Config, out: str | Path, *, workers: int | None = None,
               scheduler: str | None = None, batch: int | None = None, resume: bool = False, force: bool = False,
               progress: bool = True, client=None) -> StudyResult:
     """Run (or resume) ``spec`` from ``base`` into ``out`` (module doc); returns when every sample is done or
-    on Ctrl-C (``complete`` False). ``client``: an existing distributed.Client to use (left open)."""
-    if workers is not None and workers < 1:
-        raise StudyError(f"--workers {workers}: allowed an integer >= 1")
+    on Ctrl-C (``complete`` False). ``workers=0`` runs in this process, without Dask; ``client``: an
+    existing distributed.Client to use (left open)."""
+    if workers is not None and workers < 0:
+        raise StudyError(f"--workers {workers}: allowed an integer >= 0 (0: in this process, without Dask)")
     if batch is not None and batch < 1:
         raise StudyError(f"--batch {batch}: allowed an integer >= 1")
     store = Store(Path(out), spec, base, resume=resume, force=force)
-    own = client is None
+    own = client is None and workers != 0 and len(store.done) < spec.total
     complete = False
     bar = tqdm(total=spec.total, initial=len(store.done), unit="run", desc="study", disable=not progress,
                smoothing=0.05)
     try:
-        remaining = spec.total - len(store.done)
-        if remaining:
-            from distributed import as_completed
-
-            client = client if client is not None else client_for(scheduler, workers)
-            n_workers = max(1, len(client.scheduler_info(n_workers=-1)["workers"]))
-            client.run(warm_up)
-            shared = client.scatter(base, broadcast=True)
-            tasks = pending(spec, store.done, batch or auto_batch(base, remaining, n_workers))
-            flowing = as_completed(with_results=True, loop=client.loop)
-            for items in itertools.islice(tasks, IN_FLIGHT * n_workers):
-                flowing.add(client.submit(run_batch, shared, items, pure=False))
-            try:
-                for _, rows in flowing:
-                    store.append(rows)
-                    bar.update(len(rows))
-                    for items in itertools.islice(tasks, 1):
-                        flowing.add(client.submit(run_batch, shared, items, pure=False))
-            except BaseException:
-                client.cancel(list(flowing.futures))
-                raise
+        if own:
+            client = client_for(scheduler, workers)
+        execute(spec, base, store, client, batch=batch, bar=bar)
         complete = True
     except KeyboardInterrupt:
         pass
@@ -136,10 +175,7 @@ def run_study(spec: StudySpec, base: Config, out: str | Path, *, workers: int | 
         bar.close()
         store.close()
         if own and client is not None:
-            cluster = client.cluster
-            client.close()
-            if cluster is not None:
-                cluster.close()
+            shutdown(client)
     return summarize(spec, store.root, store.rows, complete)
 
 
