@@ -27,7 +27,7 @@ from tqdm import tqdm
 
 from ..jsonio import dumps
 from ..params import Config
-from . import design, figures
+from . import design, figures, runs
 from .runs import Item, run_batch, warm_up
 from .spec import StudyError, StudySpec
 from .stats import cell_stats
@@ -95,7 +95,7 @@ def client_for(scheduler: str | None, workers: int | None):
     n = workers or os.cpu_count() or 1
     with dask.config.set({TRIM: None}):  # module doc
         cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-                               dashboard_address=None, silence_logs=logging.ERROR)
+                               dashboard_address=None, silence_logs=logging.ERROR, preload=[runs.__name__])
     return Client(cluster)
 
 

@@ -7,6 +7,7 @@ OUTPUTS, so that samples.jsonl can be re-analysed without this package.
 
 from __future__ import annotations
 
+import signal
 from collections.abc import Sequence
 from typing import Any
 
@@ -33,3 +34,10 @@ def warm_up() -> None:
     from ..simulator import simulate
 
     simulate(Config({"sim.duration": 1e-3, "sim.window": 1e-3}))
+
+
+def dask_setup(worker) -> None:
+    """Dask's preload hook, run as each local worker starts (engine.client_for): Ctrl-C in a terminal reaches
+    every process of the group, and the client stops the workers itself, so they ignore it instead of each
+    printing a traceback."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
