@@ -11,8 +11,11 @@ where d = D_TURN = exp(-1/3) too, and falls beyond it. Eq 3 is solved as written
 range 0 < d < D_TURN, for t = ln y, where it reads F(t) = t + ln(2/3 - t) - ln d = 0, F increasing and
 concave:
 
-- below y = Y_SPLIT = 0.1 (d < D_SPLIT), a cubic Hermite table of the root against ln d gives the start
-  and one Newton step on F polishes it to round-off (F concave: the step cannot overshoot the root);
+- below y = Y_SPLIT = 0.1 (d < D_SPLIT), the root directly, as q = y / d = exp(t) / d: a polynomial of
+  degree 7 per sixteenth of each binary octave of d (d = m 2^e, math.frexp, the polynomial in m), fitted
+  to the root solved in extended precision, is within 0.5e-16 of it (a table of 88 kB), so that f_c = B d q
+  is within round-off (3.2e-16 relative, the largest over 2e5 random d) with no transcendental function
+  but frexp; below the table (d < 2^-87) a fixed-point start and Newton steps on y (2/3 - ln y) = d;
 - from there to the turning point F' = w / (1 + w), w = -1/3 - t, vanishes, and the root has a square-root
   branch in ln d. It is tabulated as w against r = sqrt(2 (-1/3 - ln d)), smooth through the turning point
   (w - ln(1 + w) = r^2 / 2, w = r + r^2/3 + ... near r = 0), and one Newton step on
@@ -75,14 +78,31 @@ def penetration(f_c: float, a_coef: float, b_coef: float) -> float:
     return f_c / a_coef * (2.0 / 3.0 - math.log(y))
 
 
-def _root_table(l_lo: float, l_hi: float, n: int) -> np.ndarray:
-    """g(L) = t - L and dg/dL = 1/(s - 1), s = 2/3 - t, at n points of L = ln d, solved to round-off."""
-    ln_d = np.linspace(l_lo, l_hi, n)
+def _q_exact(d: np.ndarray) -> np.ndarray:
+    """q = y / d for the root of y (2/3 - ln y) = d below the turn, by Newton on t = ln y: to round-off in
+    double, then twice more in long double."""
+    ln_d = np.log(d)
     t = ln_d - np.log(2.0 / 3.0 - ln_d)
-    for _ in range(8):
-        s = 2.0 / 3.0 - t
-        t = t - (t + np.log(s) - ln_d) / (1.0 - 1.0 / s)
-    return np.stack([t - ln_d, 1.0 / (2.0 / 3.0 - t - 1.0)], axis=1)
+    for _ in range(6):
+        t = t - (t + np.log(2.0 / 3.0 - t) - ln_d) / (1.0 - 1.0 / (2.0 / 3.0 - t))
+    ln_d, t, two_thirds = np.log(d.astype(np.longdouble)), t.astype(np.longdouble), np.longdouble(2) / 3
+    for _ in range(2):
+        t = t - (t + np.log(two_thirds - t) - ln_d) / (1 - 1 / (two_thirds - t))
+    return np.exp(t - ln_d)
+
+
+def _octave_table(e_lo: int, e_hi: int, k: int, degree: int, nodes: int = 10) -> np.ndarray:
+    """Per interval m in [1/2 + j / 2k, 1/2 + (j + 1) / 2k) of each octave d = m 2^e, e_lo <= e <= e_hi
+    (row (e - e_lo) k + j), the coefficients c_0 .. c_degree of q(d) = sum c_i u^i, u = 2k m - k - j in [0, 1):
+    c_0 = q at u = 0 (rounded once), the others least-squares on the differences at Chebyshev nodes."""
+    u = 0.5 - 0.5 * np.cos(np.pi * (np.arange(nodes) + 0.5) / nodes)
+    e = np.arange(e_lo, e_hi + 1)
+    m0 = 0.5 + np.arange(k) / (2.0 * k)
+    q0 = _q_exact(np.ldexp(m0, e[:, None]))
+    q = _q_exact(np.ldexp(m0[None, :, None] + u / (2.0 * k), e[:, None, None]))
+    diff = (q - q0[:, :, None]).astype(float).reshape(-1, nodes)
+    coef = np.linalg.lstsq(np.vander(u, degree + 1, increasing=True)[:, 1:], diff.T, rcond=None)[0]
+    return np.concatenate([q0.astype(float).reshape(-1, 1), coef.T], axis=1)
 
 
 def _turn_table(r_hi: float, n: int) -> np.ndarray:
@@ -98,14 +118,13 @@ def _turn_table(r_hi: float, n: int) -> np.ndarray:
     return np.stack([w, slope], axis=1)
 
 
-# Cubic Hermite table of the root below Y_SPLIT; one Newton step after it leaves an error of about
-# 0.01 x (1e-10)^2, far below round-off. Below the table two fixed-point steps start Newton.
-_L_LO, _L_HI, _L_N = -60.0, math.log(_D_SPLIT), 2049
-_L_STEP = (_L_HI - _L_LO) / (_L_N - 1)
-_TABLE = _root_table(_L_LO, _L_HI, _L_N)
+# The root below Y_SPLIT by octave of d (module doc): octaves 2^-87 <= d < 1/2 (D_SPLIT lies in the last),
+# 16 intervals each, degree 7
+_E_LO, _E_HI, _K, _DEG = -86, -1, 16, 7
+_OCTAVES = _octave_table(_E_LO, _E_HI, _K, _DEG)
 # From Y_SPLIT to the turning point, in r: the table alone is within 4e-15 of the root, the Newton step
 # leaves round-off (relative to the conditioning, module doc).
-_R_HI, _R_N = math.sqrt(2.0 * (-1.0 / 3.0 - _L_HI)), 513
+_R_HI, _R_N = math.sqrt(2.0 * (-1.0 / 3.0 - math.log(_D_SPLIT))), 513
 _R_STEP = _R_HI / (_R_N - 1)
 _TURN = _turn_table(_R_HI, _R_N)
 
@@ -135,27 +154,25 @@ def contact_force(pen: float, a_coef: float, b_coef: float) -> float:
     continuation pi E* l_b pen beyond the turning point (module doc)."""
     if pen <= 0.0:
         return 0.0
-    d = a_coef * pen / b_coef
+    d = pen * (a_coef / b_coef)
     if d >= _D_SPLIT:
         return b_coef * _upper_root(d)
+    m, e = math.frexp(d)
+    if e >= _E_LO:
+        x = (m - 0.5) * (2 * _K)
+        j = min(int(x), _K - 1)
+        u = x - j
+        c = _OCTAVES[(e - _E_LO) * _K + j]
+        q = c[_DEG]
+        for i in range(_DEG - 1, -1, -1):
+            q = c[i] + u * q
+        return b_coef * (d * q)
     ln_d = math.log(d)
-    x = (ln_d - _L_LO) / _L_STEP
-    if x >= 0.0:
-        i = min(int(x), _L_N - 2)
-        u = x - i
-        g0, d0, g1, d1 = _TABLE[i, 0], _TABLE[i, 1] * _L_STEP, _TABLE[i + 1, 0], _TABLE[i + 1, 1] * _L_STEP
-        u2 = u * u
-        u3 = u2 * u
-        t = ln_d + ((2 * u3 - 3 * u2 + 1) * g0 + (u3 - 2 * u2 + u) * d0 + (3 * u2 - 2 * u3) * g1 + (u3 - u2) * d1)
-        n_newton = 1
-    else:
-        t = ln_d - math.log(2.0 / 3.0 - ln_d)
-        t = ln_d - math.log(2.0 / 3.0 - t)
-        n_newton = 3
-    for _ in range(n_newton):
-        s = 2.0 / 3.0 - t
-        t -= (t + math.log(s) - ln_d) / (1.0 - 1.0 / s)
-    return b_coef * math.exp(t)
+    y = math.exp(ln_d - math.log(2.0 / 3.0 - (ln_d - math.log(2.0 / 3.0 - ln_d))))
+    for _ in range(3):
+        ln_y = math.log(y)
+        y -= (y * (2.0 / 3.0 - ln_y) - d) / (-1.0 / 3.0 - ln_y)
+    return b_coef * y
 
 
 def half_length(f_c: float | np.ndarray, h: Hertz, l_b: float) -> float | np.ndarray:

@@ -38,10 +38,11 @@ PARAMETERS = (
     ("J_i", "kg m^2", "rolling model: inner race inertia", "bearing.race_inertia"),
     ("T_0", "N m", "rolling model: race drag torque, Coulomb part", "bearing.race_drag_torque"),
     ("c_d", "N m s", "rolling model: race drag torque per unit speed", "bearing.race_drag_damping"),
+    ("n_free", "1", "RK4 substeps per tick of the rotor alone while no contact is possible (kernel.free_tick)", ""),
 )
 (M_R, R_R, ECC, PHI, OMEGA, M_B, C_B, K_B, C_R, MU, V_EPS, A_H, B_H,
  C_M, K_M, K_F, V_0, DT, N_SUB, PULSE_T0, PULSE_T, PULSE_AX, PULSE_AY, R_B, MODEL, J_I, T_0,
- C_D) = range(len(PARAMETERS))
+ C_D, N_FREE) = range(len(PARAMETERS))
 N_PARAMS = len(PARAMETERS)
 
 # state vector s (fixed frame, relative to the housing)

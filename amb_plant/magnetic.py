@@ -30,7 +30,8 @@ def amb_force(z: float, v_c: float, c_m: float, k_m: float, k_f: float, v_0: flo
     v = min(max(v_c, -v_0), v_0)
     zl = Z_GUARD * c_m
     zz = min(max(z, -zl), zl)
-    bracket = (v_0 + v) ** 2 / (c_m + zz) ** 2 - (v_0 - v) ** 2 / (c_m - zz) ** 2
+    gaps = c_m * c_m - zz * zz   # the bracket over one denominator: (c_m + z)^2 (c_m - z)^2
+    bracket = 4.0 * (v * c_m - v_0 * zz) * (v_0 * c_m - v * zz) / (gaps * gaps)
     return -(k_m / k_f) * math.tanh(k_f * bracket)
 
 

@@ -36,6 +36,7 @@ def pack(cfg: Config) -> np.ndarray:
     p[L.MODEL] = MODELS.index(cfg["bearing.model"])
     p[L.DT] = 1.0 / cfg["sim.rate_hz"]
     p[L.N_SUB] = cfg["sim.substeps"] or auto_substeps(cfg)
+    p[L.N_FREE] = free_substeps(cfg, int(p[L.N_SUB]))
     return p
 
 
@@ -63,6 +64,20 @@ def auto_substeps(cfg: Config, h_lambda: float = H_LAMBDA) -> int:
     """Substeps per tick so that h |lambda| <= h_lambda for the stiffest mode (mode_rates): 8 for the case
     study, set by the bearing; the rotor's mode matters only for a rotor lighter than about 0.09 kg."""
     return max(1, math.ceil(max(mode_rates(cfg).values()) / (cfg["sim.rate_hz"] * h_lambda)))
+
+
+H_FREE = 0.1  # |h omega| allowed for the rotor's RK4 substep while no contact is possible
+
+
+def free_substeps(cfg: Config, n_sub: int) -> int:
+    """Rotor substeps per tick while no contact is possible (kernel.free_tick): h omega <= H_FREE for the
+    rotor alone, omega the larger of the spin (the unbalance forcing) and the AMB's unstable rate
+    sqrt(k_s / m_r); 1 for the case study. A tick count n_sub set other than auto_substeps scales it alike
+    (so that halving sim.substeps' step halves this one too)."""
+    k_s = linearise(cfg["c_m"], cfg["amb.k_m"], cfg["amb.k_f"], cfg["amb.bias_voltage"]).k_s
+    omega = max(abs(cfg["Omega"]), math.sqrt(k_s / cfg["m_r"]))
+    n = math.ceil(omega / (cfg["sim.rate_hz"] * H_FREE))
+    return max(1, math.ceil(n * n_sub / auto_substeps(cfg)))
 
 
 class Sample(NamedTuple):

@@ -13,7 +13,7 @@ from ..layout import MON_FRICTION_WORK, MU, V_EPS
 
 @njit(cache=True, inline="always")
 def friction(fc, v, slide_sign, hold, p):
-    return p[MU] * fc * v / math.sqrt(v * v + p[V_EPS] * p[V_EPS])
+    return fc * (p[MU] * v / math.sqrt(v * v + p[V_EPS] * p[V_EPS]))   # the slip's part first: off f_c's path
 
 
 @njit(cache=True, inline="always")
