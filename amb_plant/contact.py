@@ -132,7 +132,7 @@ _TURN = _turn_table(_R_HI, _R_N)
 @njit(cache=True)
 def _upper_root(d: float) -> float:
     """y for d in [D_SPLIT, D_TURN) by the table in r plus one Newton step; d itself beyond (the secant)."""
-    if d >= D_TURN:
+    if not d < D_TURN:
         return d
     r = math.sqrt(2.0 * max(-1.0 / 3.0 - math.log(d), 0.0))
     x = r / _R_STEP
@@ -154,8 +154,13 @@ def contact_force(pen: float, a_coef: float, b_coef: float) -> float:
     continuation pi E* l_b pen beyond the turning point (module doc)."""
     if pen <= 0.0:
         return 0.0
-    d = pen * (a_coef / b_coef)
-    if d >= _D_SPLIT:
+    return scaled_force(pen * (a_coef / b_coef), b_coef)
+
+
+@njit(cache=True, inline="always")
+def scaled_force(d: float, b_coef: float) -> float:
+    """contact_force given d = A pen / B > 0 (the kernel keeps A / B, dividing once)."""
+    if not d < _D_SPLIT:  # nan (a diverged state) too: it stays nan there, and no table is indexed by it
         return b_coef * _upper_root(d)
     m, e = math.frexp(d)
     if e >= _E_LO:

@@ -2,10 +2,13 @@
 
 State vector s [m, m/s]: rotor x, y, vx, vy, then auxiliary bearing x, y, vx, vy (fixed frame, relative
 to the housing). Within a tick the control voltages are held (zero-order hold) and the state is advanced
-by ``n_sub`` classical RK4 substeps (contact_tick). The stiff part is the bearing mass: on its mount it is
+by classical RK4 substeps (contact_tick). The stiff part is the bearing mass: on its mount it is
 over-damped with time constants 14 and 36 us, and between contact and mount it rings near 16 kHz, so one
-explicit step of 100 us is unstable; plant.auto_substeps keeps |h lambda| <= 1.6 (8 substeps of 12.5 us).
-Convergence with the substep is tested (test/test_case_study.py).
+explicit step of 100 us is unstable. The count (amb_plant.substeps): plant.auto_substeps' static one,
+|h lambda| <= 1.6 at 100 kN (8 substeps of 12.5 us for the case study), for a tick that starts out of
+contact and for a given sim.substeps; in contact, with the automatic count, each tick sizes its own for
+its force at |h lambda| <= 2.0 (6 in the case study's 15 kN rub). Convergence with the substep is tested
+(test/test_case_study.py).
 
 Out of contact rotor and bearing are decoupled, the bearing on its mount is linear and the rotor is slow
 (20 kg on the AMB: rates of Omega and sqrt(k_s / m_r)). A tick in which no contact is possible at all
@@ -43,14 +46,16 @@ from numba import njit
 from amb_controller.pid import pid_update as _pid_update_py
 
 from . import bearings, jitcache
-from .contact import contact_force
+from .contact import contact_force, scaled_force
 from .layout import (  # the layouts of p, s, the monitor and the record rows
-    A_H, B_H, C_B, C_M, C_R, DT, ECC, K_B, K_F, K_M, M_B, M_R, MON_COUNT, MON_DIVERGED, MON_IN, MON_LAST_END,
-    MON_MAX, MON_PEAK, MON_PEN, MON_SIZE, MON_SLIP_PREV, MON_T, N_FREE, N_SUB, OMEGA, PHI, PULSE_AX, PULSE_AY, PULSE_T,
-    PULSE_T0, R_B, R_CONTACT, R_FC, R_FPEAK, R_R, R_RACE_ANGLE, R_RACE_SPEED, R_T, R_VCX, R_VCY, R_VXB, R_VXR,
-    R_VYB, R_VYR, R_XB, R_XR, R_YB, R_YR, RACE_ANGLE, RACE_SPEED, V_0, VXB, VXR, VYB, VYR, XB, XR, YB, YR,
+    A_H, A_OVER_B, B_H, C_B, C_M, C_R, DT, ECC, F_SAT, H_TICK, INV_M_B, INV_M_R, K_B, K_F, K_M, M_B, M_R, MON_COUNT,
+    MON_DIVERGED, MON_IN, MON_LAST_END, MON_MAX, MON_PEAK, MON_PEN, MON_SIZE, MON_SLIP_PREV, MON_T, MON_TICK_PEAK,
+    N_FREE, N_SUB, OMEGA, PHI, PULSE_AX, PULSE_AY, PULSE_T, PULSE_T0, R_B, R_CONTACT, R_FC, R_FPEAK, R_R,
+    R_RACE_ANGLE, R_RACE_SPEED, R_T, R_VCX, R_VCY, R_VXB, R_VXR, R_VYB, R_VYR, R_XB, R_XR, R_YB, R_YR, RACE_ANGLE,
+    RACE_SPEED, V_0, VXB, VXR, VYB, VYR, XB, XR, YB, YR,
 )
-from .magnetic import amb_force
+from .magnetic import saturated_force
+from .substeps import GROWTH, contact_substeps
 
 jitcache.check()   # before anything compiled is loaded (numba loads a cache at the first call)
 
@@ -90,9 +95,11 @@ def geometry(y, p):
     pen = dr - p[C_R]
     if pen <= 0.0:
         return pen, 0.0, 0.0, 0.0, p[OMEGA] * p[R_R]
-    nx = dx / dr
-    ny = dy / dr
-    return pen, contact_force(pen, p[A_H], p[B_H]), nx, ny, -(vxr - vxb) * ny + (vyr - vyb) * nx + p[OMEGA] * p[R_R]
+    inv = 1.0 / dr
+    nx = dx * inv
+    ny = dy * inv
+    slip = -(vxr - vxb) * ny + (vyr - vyb) * nx + p[OMEGA] * p[R_R]
+    return pen, scaled_force(pen * p[A_OVER_B], p[B_H]), nx, ny, slip
 
 
 @njit(cache=True, inline="always")
@@ -100,9 +107,9 @@ def rotor_accel(xr, yr, vcx, vcy, cu, su, fx, fy, bx, by, p):
     """Rotor acceleration [m/s^2] (eq 7): AMB (eq 6) per axis, the contact force (fx, fy) [N], the
     unbalance at direction (cu, su) and the base's inertial acceleration (bx, by)."""
     unb = p[M_R] * p[ECC] * p[OMEGA] * p[OMEGA]
-    fmx = amb_force(xr, vcx, p[C_M], p[K_M], p[K_F], p[V_0])
-    fmy = amb_force(yr, vcy, p[C_M], p[K_M], p[K_F], p[V_0])
-    inv_m = 1.0 / p[M_R]   # off the path from the state to the acceleration
+    fmx = saturated_force(xr, vcx, p[C_M], p[F_SAT], p[K_F], p[V_0])
+    fmy = saturated_force(yr, vcy, p[C_M], p[F_SAT], p[K_F], p[V_0])
+    inv_m = p[INV_M_R]
     return (fmx + fx + unb * cu) * inv_m - bx, (fmy + fy + unb * su) * inv_m - by
 
 
@@ -123,7 +130,7 @@ def derivs(t, y, vcx, vcy, cu, su, p, slide_sign, hold, g):
         fy = -fc * ny - ff * nx
     bx, by = base(t, p)
     axr, ayr = rotor_accel(xr, yr, vcx, vcy, cu, su, fx, fy, bx, by, p)
-    inv_m = 1.0 / p[M_B]
+    inv_m = p[INV_M_B]
     axb = (-fx - p[C_B] * vxb - p[K_B] * xb) * inv_m - bx
     ayb = (-fy - p[C_B] * vyb - p[K_B] * yb) * inv_m - by
     return vxr, vyr, axr, ayr, vxb, vyb, axb, ayb
@@ -173,12 +180,18 @@ def _close(t_off, peak, mon, episodes):
 def advance(t, s, vcx, vcy, p, mon, episodes):
     """Advance ``s`` in place over one tick from time t [s] with voltages held; returns (peak f_c, contact share).
 
-    The RK4 substeps of contact_tick, or free_tick where no contact is possible within the tick (no_contact)."""
+    The RK4 substeps of contact_tick, or free_tick where no contact is possible within the tick (no_contact).
+    A tick in contact with p[H_TICK] > 0 (automatic count) takes substeps.contact_substeps for GROWTH times
+    the larger of its starting force and the last tick's peak; any other p[N_SUB]."""
     if no_contact(t, s, p, mon):
         free_tick(t, s, vcx, vcy, p, mon)
         peak, share = 0.0, 0.0
     else:
-        peak, share = contact_tick(t, s, vcx, vcy, p, mon, episodes)
+        n = int(p[N_SUB])
+        if p[H_TICK] > 0.0 and mon[MON_IN] == 1.0:  # sized by its own force (substeps module)
+            n = contact_substeps(GROWTH * max(state_force(s, p), mon[MON_TICK_PEAK]), p)
+        peak, share = contact_tick(t, s, vcx, vcy, p, mon, episodes, n)
+    mon[MON_TICK_PEAK] = peak
     for i in (XB, YB, VXB, VYB):   # the bearing's decay, flushed before it reaches subnormals (module doc)
         if abs(s[i]) < FLUSH:
             s[i] = 0.0
@@ -279,10 +292,9 @@ def free_tick(t, s, vcx, vcy, p, mon):
 
 
 @njit(cache=True)
-def contact_tick(t, s, vcx, vcy, p, mon, episodes):
-    """One tick of p[N_SUB] RK4 substeps of the whole state, contact episodes tracked per substep;
-    returns (peak f_c [N], share of the substeps in contact)."""
-    n = int(p[N_SUB])
+def contact_tick(t, s, vcx, vcy, p, mon, episodes, n):
+    """One tick of n RK4 substeps of the whole state, contact episodes tracked per substep; returns (peak
+    f_c [N], share of the substeps in contact)."""
     h = p[DT] / n
     peak = 0.0
     inside = 0

@@ -39,10 +39,15 @@ PARAMETERS = (
     ("T_0", "N m", "rolling model: race drag torque, Coulomb part", "bearing.race_drag_torque"),
     ("c_d", "N m s", "rolling model: race drag torque per unit speed", "bearing.race_drag_damping"),
     ("n_free", "1", "RK4 substeps per tick of the rotor alone while no contact is possible (kernel.free_tick)", ""),
+    ("h_tick", "1", "|h lambda| a contact tick sizes its own substeps for (substeps.H_TICK; 0: n_sub every tick)", ""),
+    ("inv_m_r", "1/kg", "1 / m_r (the kernel multiplies: no division by a constant in its stages)", ""),
+    ("inv_m_b", "1/kg", "1 / m_b", ""),
+    ("f_sat", "N", "AMB saturation force k_m / k_f (eq 6)", ""),
+    ("a_over_b", "1/m", "eq 3: A / B", ""),
 )
 (M_R, R_R, ECC, PHI, OMEGA, M_B, C_B, K_B, C_R, MU, V_EPS, A_H, B_H,
  C_M, K_M, K_F, V_0, DT, N_SUB, PULSE_T0, PULSE_T, PULSE_AX, PULSE_AY, R_B, MODEL, J_I, T_0,
- C_D, N_FREE) = range(len(PARAMETERS))
+ C_D, N_FREE, H_TICK, INV_M_R, INV_M_B, F_SAT, A_OVER_B) = range(len(PARAMETERS))
 N_PARAMS = len(PARAMETERS)
 
 # state vector s (fixed frame, relative to the housing)
@@ -67,9 +72,10 @@ MONITOR = (
     ("friction_work", "J", "work of the friction in slip so far"),
     ("stuck", "1", "rolling model: the race rolls with the rotor"),
     ("slip_prev", "m/s", "rotor surface speed at the contact point, last substep (nan: none yet)"),
+    ("tick_peak", "N", "largest contact force of the last tick"),
 )
 (MON_IN, MON_PEN, MON_T, MON_COUNT, MON_PEAK, MON_LAST_END, MON_MAX, MON_DIVERGED, MON_FRICTION_WORK, MON_STUCK,
- MON_SLIP_PREV) = range(len(MONITOR))
+ MON_SLIP_PREV, MON_TICK_PEAK) = range(len(MONITOR))
 MON_SIZE = len(MONITOR)
 
 # record columns: one row per tick, sampled at the tick's start unless noted

@@ -27,12 +27,18 @@ Z_GUARD = 0.999
 @njit(cache=True)
 def amb_force(z: float, v_c: float, c_m: float, k_m: float, k_f: float, v_0: float) -> float:
     """Eq 6 force [N] on the rotor along one axis, with |V_c| clamped to V_0 and |z| < c_m."""
+    return saturated_force(z, v_c, c_m, k_m / k_f, k_f, v_0)
+
+
+@njit(cache=True, inline="always")
+def saturated_force(z: float, v_c: float, c_m: float, f_sat: float, k_f: float, v_0: float) -> float:
+    """amb_force given the saturation force f_sat = k_m / k_f [N] (the kernel keeps it, dividing once)."""
     v = min(max(v_c, -v_0), v_0)
     zl = Z_GUARD * c_m
     zz = min(max(z, -zl), zl)
     gaps = c_m * c_m - zz * zz   # the bracket over one denominator: (c_m + z)^2 (c_m - z)^2
     bracket = 4.0 * (v * c_m - v_0 * zz) * (v_0 * c_m - v * zz) / (gaps * gaps)
-    return -(k_m / k_f) * math.tanh(k_f * bracket)
+    return -f_sat * math.tanh(k_f * bracket)
 
 
 class Linearised(NamedTuple):

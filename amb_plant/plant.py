@@ -15,6 +15,7 @@ import numpy as np
 from . import kernel as K
 from . import layout as L
 from . import messages as M
+from . import substeps as S
 from .bearings import MODELS
 from .contact import hertz_of
 from .magnetic import linearise
@@ -26,7 +27,18 @@ EPISODE_CAPACITY = 100_000
 
 def pack(cfg: Config) -> np.ndarray:
     """The kernel's parameter vector for a Config (layout.PARAMETERS): the slots it names a Config key for
-    copied, the others derived here (the pulse slots are set by ``Plant.pulse``)."""
+    copied, the others derived here (the pulse slots are set by ``Plant.pulse``). With ``sim.substeps`` 0
+    (automatic) N_SUB is auto_substeps' static count and H_TICK > 0 lets each contact tick size its own
+    (substeps module); otherwise every tick takes the given count."""
+    p = _physics(cfg)
+    p[L.N_SUB] = cfg["sim.substeps"] or _static_count(p)
+    p[L.H_TICK] = 0.0 if cfg["sim.substeps"] else S.H_TICK
+    p[L.N_FREE] = free_substeps(cfg, int(p[L.N_SUB]))
+    return p
+
+
+def _physics(cfg: Config) -> np.ndarray:
+    """pack without the substep counts."""
     p = np.zeros(L.N_PARAMS)
     for i, (_, _, _, key) in enumerate(L.PARAMETERS):
         if key:
@@ -35,35 +47,32 @@ def pack(cfg: Config) -> np.ndarray:
     p[L.A_H], p[L.B_H] = h.a_coef, h.b_coef
     p[L.MODEL] = MODELS.index(cfg["bearing.model"])
     p[L.DT] = 1.0 / cfg["sim.rate_hz"]
-    p[L.N_SUB] = cfg["sim.substeps"] or auto_substeps(cfg)
-    p[L.N_FREE] = free_substeps(cfg, int(p[L.N_SUB]))
+    p[L.INV_M_R], p[L.INV_M_B] = 1.0 / p[L.M_R], 1.0 / p[L.M_B]
+    p[L.F_SAT], p[L.A_OVER_B] = p[L.K_M] / p[L.K_F], h.a_coef / h.b_coef
     return p
 
 
-F_DESIGN = 1.0e5  # contact force [N] whose tangent stiffness sizes the automatic substep (2x the paper's peaks)
-H_LAMBDA = 1.6    # |h lambda| allowed for RK4 (its stability bound is 2.8 on both axes)
+def _rates(p: np.ndarray) -> dict[str, float]:
+    k_c = S.tangent_stiffness(S.F_DESIGN, p)
+    return {"bearing": max(S.bearing_rate(0.0, p), S.bearing_rate(k_c, p)), "rotor": S.rotor_rate(k_c, p)}
+
+
+def _static_count(p: np.ndarray, h_lambda: float = S.H_LAMBDA) -> int:
+    return S.count(max(_rates(p).values()), h_lambda, p)
 
 
 def mode_rates(cfg: Config) -> dict[str, float]:
-    """Largest |lambda| [1/s] of the two stiff parts: the bearing mass on its mount alone or in series with
-    the contact's tangent stiffness at F_DESIGN, and the rotor mass on that contact stiffness plus the AMB's
-    negative stiffness k_s (magnetic.linearise); the PID acts once per tick and adds none."""
-    h = hertz_of(cfg)
-    y = min(F_DESIGN / h.b_coef, 0.1)
-    k_contact = h.a_coef / (-math.log(y) - 1.0 / 3.0)
-    m, c = cfg["m_b"], cfg["c_b"]
-    lam = 0.0
-    for k in (cfg["k_b"], cfg["k_b"] + k_contact):
-        disc = c * c - 4.0 * m * k
-        lam = max(lam, (c + math.sqrt(disc)) / (2.0 * m) if disc > 0 else math.sqrt(k / m))
-    k_s = linearise(cfg["c_m"], cfg["amb.k_m"], cfg["amb.k_f"], cfg["amb.bias_voltage"]).k_s
-    return {"bearing": lam, "rotor": math.sqrt((k_contact + k_s) / cfg["m_r"])}
+    """Largest |lambda| [1/s] of the two stiff parts (substeps module): the bearing mass on its mount alone
+    or in parallel with the contact's tangent stiffness at F_DESIGN, and the rotor mass on that contact
+    stiffness plus the AMB's negative stiffness k_s; the PID acts once per tick and adds none."""
+    return _rates(_physics(cfg))
 
 
-def auto_substeps(cfg: Config, h_lambda: float = H_LAMBDA) -> int:
-    """Substeps per tick so that h |lambda| <= h_lambda for the stiffest mode (mode_rates): 8 for the case
-    study, set by the bearing; the rotor's mode matters only for a rotor lighter than about 0.09 kg."""
-    return max(1, math.ceil(max(mode_rates(cfg).values()) / (cfg["sim.rate_hz"] * h_lambda)))
+def auto_substeps(cfg: Config, h_lambda: float = S.H_LAMBDA) -> int:
+    """The static count: substeps per tick so that h |lambda| <= h_lambda for the stiffest mode (mode_rates):
+    8 for the case study, set by the bearing; the rotor's mode matters only for a rotor lighter than about
+    0.09 kg. Each contact tick of an automatic run sizes its own (substeps module)."""
+    return _static_count(_physics(cfg), h_lambda)
 
 
 H_FREE = 0.1  # |h omega| allowed for the rotor's RK4 substep while no contact is possible
@@ -98,7 +107,9 @@ class Plant:
         self.cfg = cfg
         self.p = pack(cfg)
         self.dt = float(self.p[L.DT])
-        self.episodes = np.full((episode_capacity, 3), np.nan)
+        # rows (start [s], end [s], peak [N]) are written whole at each onset and read up to the episode count
+        # only, so neither this nor reset needs to fill them (2.4 MB: a tenth of a free run's time)
+        self.episodes = np.empty((episode_capacity, 3))
         self.reset()
 
     def reset(self) -> None:
@@ -111,7 +122,6 @@ class Plant:
         self.state[L.RACE_SPEED] = c["bearing.race_speed"]
         self.tick = 0
         self.monitor = K.new_monitor()
-        self.episodes[:] = np.nan
         self.p[L.PULSE_T] = 0.0
         self.last_peak = 0.0
         self.last_contact_share = 0.0

@@ -37,13 +37,15 @@ def test_rub_radius_sits_on_the_clearance_plus_mount_and_hertz_deflection(rub):
     assert rub["orbit_radius_m"] == pytest.approx(expected, abs=5e-6)
 
 
-@pytest.mark.parametrize("changes", [{}, {"k_b": 3e8}, {"c_b": 2e4}])
+@pytest.mark.parametrize("changes", [{}, {"k_b": 3e8}, {"c_b": 2e4}, {"mu": 0.3}, {"bearing.model": "rolling"}])
 def test_halving_the_internal_step_changes_peak_and_steady_force_below_half_a_percent(changes):
+    # coarse: the automatic count (sim.substeps = 0: the static count where a contact may start, each contact
+    # tick its own, substeps module); fine: every tick at twice the static count
     from amb_plant.plant import auto_substeps
 
     base = CFG.with_values(changes)
-    n = auto_substeps(base)
-    coarse = simulate(base.with_values({"sim.substeps": n})).summary()
-    fine = simulate(base.with_values({"sim.substeps": 2 * n})).summary()
+    coarse = simulate(base).summary()
+    fine = simulate(base.with_values({"sim.substeps": 2 * auto_substeps(base)})).summary()
+    assert coarse["outcome"] == fine["outcome"] and coarse["contact_episodes"] == fine["contact_episodes"]
     for key in ("peak_contact_force_N", "steady_contact_force_N"):
         assert fine[key] == pytest.approx(coarse[key], rel=0.005), key

@@ -84,18 +84,18 @@ def test_short_run_clamps_the_window_and_says_so():
 
 
 def test_ctrl_c_keeps_the_summary_and_exits_130():
-    # harmonic on: the law runs interpreted, ~10 s of logical time takes minutes; the sim.substeps warning
+    # harmonic on: the law runs interpreted, 300 s of logical time take about a minute; the sim.substeps warning
     # (7 < 8, still stable) is printed just before the run starts
-    proc = subprocess.Popen([sys.executable, "-m", "amb_plant.cli", "sim", "--json", "--duration", "10",
+    proc = subprocess.Popen([sys.executable, "-m", "amb_plant.cli", "sim", "--json", "--duration", "300",
                              "--set", "controller.harmonic=true", "--set", "sim.substeps=7"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     assert "sim.substeps = 7" in proc.stderr.readline()
-    time.sleep(1.0)
+    time.sleep(3.0)  # past loading the kernel (the first tick), well before the end
     proc.send_signal(signal.SIGINT)
     out, _ = proc.communicate(timeout=60)
     assert proc.returncode == 130
     summary = strict_json(out)
-    assert summary["end"] == "interrupted" and 0 < summary["ticks"] < 100_000
+    assert summary["end"] == "interrupted" and 0 < summary["ticks"] < 3_000_000
     assert summary["controller_law"] == "pid+harmonic"
 
 

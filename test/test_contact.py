@@ -139,3 +139,9 @@ def test_heat_flux_totals_friction_power():
     a = half_length(f_c, H, L_B)
     power = quad(lambda s: heat_flux(s, a, H, mu, R_R, omega), -a, a)[0] * L_B
     assert power == pytest.approx(mu * f_c * R_R * omega, rel=1e-6)  # friction force x sliding speed [W]
+
+
+def test_a_diverged_state_gives_a_nan_force_without_reading_outside_the_tables():
+    # a nan penetration once indexed the polynomial table by int(nan) (a wild read: a crash at random)
+    a, b = 3.6e9, 1.8e6
+    assert math.isnan(contact_force(math.nan, a, b)) and contact_force(math.inf, a, b) == math.inf
