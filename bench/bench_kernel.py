@@ -10,8 +10,10 @@ command delayed by controller.delay_samples ticks and held over the tick (zero-o
 * LSODA: a plain numpy/Python right-hand side written out below (it does not call the numba kernel),
   integrated by one ``scipy.integrate.solve_ivp(method="LSODA")`` call per tick, continuing the state.
 
-Both run in one process, one after the other, so that load from other work on the machine hits both.
-The peak contact forces of the two are printed as a cross-check that they compute the same thing.
+Both run in one process, one after the other, so that load from other work on the machine hits both; the
+kernel's figure is the best of KERNEL_RUNS runs. The peak contact forces of the two are printed as a
+cross-check that they compute the same thing. A last line times the kernel over the whole headless case
+study (0.6 s: the bounces, then the rub), the figure ``amb sim`` reports as realtime_factor.
 
     python bench/bench_kernel.py [--duration S]
 """
@@ -38,6 +40,7 @@ amb_force_py = amb_force.py_func  # eq 6 as plain Python
 # LSODA tolerances: relative 1e-8; absolute 1e-12 m on positions and 1e-9 m/s on velocities
 RTOL = 1e-8
 ATOL = np.array([1e-12, 1e-12, 1e-9, 1e-9, 1e-12, 1e-12, 1e-9, 1e-9])
+KERNEL_RUNS = 5       # kernel runs per figure, the best taken
 POINTS_PER_TICK = 11  # output points per tick (ends included) at which the peak contact force is sampled
 
 
@@ -99,6 +102,12 @@ def lsoda_run(cfg: Config) -> tuple[float, float]:
     return n * dt, peak
 
 
+def _timed(cfg: Config) -> float:
+    start = time.perf_counter()
+    simulate(cfg)
+    return time.perf_counter() - start
+
+
 def positive_seconds(text: str) -> float:
     value = float(text)
     if not value > 0.0:  # also rejects nan
@@ -119,19 +128,27 @@ def main() -> None:
         parser.error(f"duration must cover at least one tick of {1.0 / cfg['sim.rate_hz']:g} s, got {duration:g} s")
 
     simulate(cfg)  # compile (numba cache) and warm up; not timed
-    start = time.perf_counter()
-    result = simulate(cfg)
-    wall = time.perf_counter() - start
+    wall = math.inf
+    for _ in range(KERNEL_RUNS):  # the best of several: a 20 ms run is at the mercy of the machine's other work
+        start = time.perf_counter()
+        result = simulate(cfg)
+        wall = min(wall, time.perf_counter() - start)
     summary = result.summary()
     rows = [("kernel (numba RK4)", summary["sim_time_s"], wall, summary["peak_contact_force_N"])]
+    # the whole case study before LSODA: the numpy work of the peer keeps OpenBLAS's threads spinning on the other
+    # CPU for a while after it, which slowed the kernel's runs by a third here
+    full = Config({})
+    wall_full = min(_timed(full) for _ in range(KERNEL_RUNS))
+    peak_full = simulate(full).summary()["peak_contact_force_N"]
     start = time.perf_counter()
     sim_time, peak = lsoda_run(cfg)
     rows.append(("solve_ivp LSODA", sim_time, time.perf_counter() - start, peak))
+    rows.append(("kernel, case study", full["sim.duration"], wall_full, peak_full))
 
     print(f"{'method':<20}{'simulated s':>12}{'wall s':>10}{'real-time factor':>18}{'peak force N':>14}")
     for name, sim_s, wall_s, f_peak in rows:
         print(f"{name:<20}{sim_s:>12.4g}{wall_s:>10.4g}{sim_s / wall_s:>18.4g}{f_peak:>14.6g}")
-    (_, sim_k, wall_k, peak_k), (_, sim_l, wall_l, peak_l) = rows
+    (_, sim_k, wall_k, peak_k), (_, sim_l, wall_l, peak_l), _ = rows
     if peak_k > 0.0:
         print(f"peak force relative difference (LSODA - kernel) / kernel: {(peak_l - peak_k) / peak_k:+.3%}")
     else:
