@@ -43,8 +43,12 @@ def timed(spec, base, root: Path, client) -> tuple[float, list[dict]]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
-    parser.add_argument("--samples", type=int, default=32, help="samples per cell (8 cells; default 32)")
-    n = parser.parse_args().samples
+    parser.add_argument("--samples", type=int, default=64, help="samples per cell (8 cells; default 64)")
+    parser.add_argument("--rounds", type=int, default=3, help="rounds of the three, the best taken (default 3)")
+    args = parser.parse_args()
+    n, rounds = args.samples, args.rounds
+    if rounds < 1:
+        parser.error(f"--rounds {rounds}: allowed an integer >= 1")
     if n < 1:
         parser.error(f"--samples {n}: allowed an integer >= 1")
     spec = build(axes=["beta=-180:135:45"], vary=["mu=uniform:0.05:0.15", "k_b=lognormal:2e8:0.2"], samples=n,
@@ -53,20 +57,25 @@ def main() -> None:
     spec.validate(base)
     print(f"study: {spec.total} runs of {base['sim.duration']:g} s, {len(spec.cells)} cells; "
           f"os.cpu_count() = {os.cpu_count()}; batch {auto_batch(base, spec.total, 2)} samples per task (2 workers)")
-    rows = []
-    with tempfile.TemporaryDirectory() as tmp:
-        wall, ref = timed(spec, base, Path(tmp) / "here", None)
-        rows.append(("in this process (baseline)", 1, wall))
-        for workers in (1, 2):
-            client = client_for(None, workers)
-            try:
-                wall, got = timed(spec, base, Path(tmp) / f"dask{workers}", client)
-            finally:
-                shutdown(client)
-            if got != ref:
-                raise SystemExit(f"{workers} Dask workers gave other results than the baseline")
-            rows.append((f"LocalCluster, {workers} worker{'s' * (workers > 1)}", workers, wall))
+    clients = {workers: client_for(None, workers) for workers in (1, 2)}
+    walls: dict[int, list[float]] = {0: [], 1: [], 2: []}
+    try:
+        with tempfile.TemporaryDirectory() as tmp:
+            for r in range(rounds):  # in turn, so that the machine's drift hits all three alike
+                wall, ref = timed(spec, base, Path(tmp) / f"here{r}", None)
+                walls[0].append(wall)
+                for workers, client in clients.items():
+                    wall, got = timed(spec, base, Path(tmp) / f"dask{workers}_{r}", client)
+                    if got != ref:
+                        raise SystemExit(f"{workers} Dask workers gave other results than the baseline")
+                    walls[workers].append(wall)
+    finally:  # the last made first: each restores the log level it found
+        for client in reversed(clients.values()):
+            shutdown(client)
+    rows = [("in this process (baseline)", 1, min(walls[0]))] + [
+        (f"LocalCluster, {w} worker{'s' * (w > 1)}", w, min(walls[w])) for w in (1, 2)]
     base_rate = spec.total / rows[0][2]
+    print(f"best of {rounds} rounds")
     print(f"{'configuration':<30}{'wall s':>9}{'runs/s':>9}{'scaling per worker':>21}")
     for name, workers, wall in rows:
         rate = spec.total / wall

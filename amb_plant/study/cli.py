@@ -39,6 +39,8 @@ def add_parser(subparsers, common) -> argparse.ArgumentParser:
                    help="an existing Dask scheduler, e.g. tcp://host:8786 (default: DASK_SCHEDULER_ADDRESS if "
                         "set, else a local cluster)")
     p.add_argument("--batch", type=int, help="samples per Dask task (default: about 2 s of work each)")
+    p.add_argument("--mark", action="append", default=[], metavar="X=..,Y=..",
+                   help="mark a point on the maps, e.g. beta=-135,V=0.2 (the two axes; repeatable)")
     p.add_argument("--resume", action="store_true", help="continue the study in --out (same definition)")
     p.add_argument("--force", action="store_true", help="replace the study in --out (its files only)")
     p.add_argument("--out", type=Path, default=Path("out/sweep"),
@@ -49,7 +51,7 @@ def add_parser(subparsers, common) -> argparse.ArgumentParser:
 
 def cmd_sweep(args) -> int:
     from .engine import run_study
-    from .spec import build, parse_grid
+    from .spec import build, parse_grid, parse_mark
 
     from ..cli import config_overrides, config_path
 
@@ -64,10 +66,11 @@ def cmd_sweep(args) -> int:
     if not axes and not (section or {}).get("axes"):
         axes = [f"beta={DEFAULT_BETA}"]
     spec = build(section, axes=axes, vary=args.vary, samples=args.samples, sampler=args.sampler, seed=args.seed)
+    marks = [parse_mark(m, spec) for m in args.mark]
     for line in [*base.notes, *spec.notes, *spec.validate(base)]:
         print(f"amb: warning: {line}", file=sys.stderr)
     result = run_study(spec, base, args.out, workers=args.workers, scheduler=args.scheduler, batch=args.batch,
-                       resume=args.resume, force=args.force, progress=not args.json)
+                       resume=args.resume, force=args.force, progress=not args.json, marks=marks)
     totals = {e: sum(c["events"][e]["count"] for c in result.cells) for e in result.cells[0]["events"]}
     if args.json:
         print(dumps({"complete": result.complete, "samples": len(result.rows), "samples_total": spec.total,

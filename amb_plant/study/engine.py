@@ -1,16 +1,17 @@
 """Running a study on Dask: batches of samples as tasks, results streamed to disk, resumable.
 
-By default a ``distributed.LocalCluster`` on this machine (``workers`` processes of one thread, on
-127.0.0.1, no dashboard); ``scheduler`` (or the DASK_SCHEDULER_ADDRESS environment variable) runs the same
-study on an existing cluster, whose workers must have amb_plant installed. Every worker loads the compiled
-kernel once before the first task (runs.warm_up). The local cluster's workers run without Dask's
-MALLOC_TRIM_THRESHOLD_ (its default 65536 makes glibc map and unmap the few MB every run allocates: 13 %
-slower per run, measured), which suits a worker whose memory does not grow. Samples go out in batches of
-``batch`` (by default about TASK_SECONDS of work each, estimated from the duration), so Dask's per-task cost
-stays small; each finished batch is appended to samples.jsonl before the next result is taken. Ctrl-C
-cancels what is queued and keeps what finished; ``resume`` runs only the samples not yet on disk.
-``workers=0`` runs the same batches in this process, without Dask (for a debugger, and the benchmark's
-baseline)."""
+By default a ``distributed.LocalCluster`` on this machine (``workers`` processes of one thread, every port
+on 127.0.0.1 and chosen free, no dashboard: bokeh is not installed); ``scheduler`` (or the
+DASK_SCHEDULER_ADDRESS environment variable) runs the same study on an existing cluster, whose workers must
+have amb_plant installed. Every worker loads the compiled kernel once before the first task (runs.warm_up).
+The local cluster's workers run without Dask's MALLOC_TRIM_THRESHOLD_ (its default 65536 makes glibc map and
+unmap the few MB every run allocates: 13 % slower per run, measured), which suits a worker whose memory does
+not grow, and without Dask's statistical profiler (a thread that takes the GIL from the running task every
+10 ms). Samples go out in batches of ``batch`` (by default about TASK_SECONDS of work each, estimated from
+the duration), so Dask's per-task cost stays small; each finished batch is appended to samples.jsonl before
+the next result is taken. Ctrl-C cancels what is queued and keeps what finished; ``resume`` runs only the
+samples not yet on disk. ``workers=0`` runs the same batches in this process, without Dask (for a debugger,
+and the benchmark's baseline)."""
 
 from __future__ import annotations
 
@@ -18,7 +19,7 @@ import itertools
 import logging
 import math
 import os
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -38,6 +39,7 @@ RTF_ESTIMATE = 30.0    # headless real-time factor assumed for sizing batches
 MAX_BATCH = 256
 TASKS_PER_WORKER = 16  # at least, when there are enough samples: the last tasks leave little idle time
 TRIM = "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_"
+PROFILE = "distributed.worker.profile.enabled"
 IN_FLIGHT = 3        # tasks queued per worker (the rest are made as these finish: memory stays flat)
 
 
@@ -93,9 +95,9 @@ def client_for(scheduler: str | None, workers: int | None):
     import dask
 
     n = workers or os.cpu_count() or 1
-    with dask.config.set({TRIM: None}):  # module doc
+    with dask.config.set({TRIM: None, PROFILE: False}):  # module doc
         cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-                               dashboard_address=None, silence_logs=logging.ERROR, preload=[runs.__name__])
+                               dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR, preload=[runs.__name__])
     return Client(cluster)
 
 
@@ -148,10 +150,10 @@ def execute(spec: StudySpec, base: Config, store: Store, client=None, *, batch: 
 
 def run_study(spec: StudySpec, base: Config, out: str | Path, *, workers: int | None = None,
               scheduler: str | None = None, batch: int | None = None, resume: bool = False, force: bool = False,
-              progress: bool = True, client=None) -> StudyResult:
+              progress: bool = True, client=None, marks: Sequence[figures.Mark] = ()) -> StudyResult:
     """Run (or resume) ``spec`` from ``base`` into ``out`` (module doc); returns when every sample is done or
     on Ctrl-C (``complete`` False). ``workers=0`` runs in this process, without Dask; ``client``: an
-    existing distributed.Client to use (left open)."""
+    existing distributed.Client to use (left open); ``marks``: points to mark on the maps (figures.Mark)."""
     if workers is not None and workers < 0:
         raise StudyError(f"--workers {workers}: allowed an integer >= 0 (0: in this process, without Dask)")
     if batch is not None and batch < 1:
@@ -169,17 +171,18 @@ def run_study(spec: StudySpec, base: Config, out: str | Path, *, workers: int | 
     except KeyboardInterrupt:
         pass
     except BaseException:
-        summarize(spec, store.root, store.rows, False)
+        summarize(spec, store.root, store.rows, False, marks)
         raise
     finally:
         bar.close()
         store.close()
         if own and client is not None:
             shutdown(client)
-    return summarize(spec, store.root, store.rows, complete)
+    return summarize(spec, store.root, store.rows, complete, marks)
 
 
-def summarize(spec: StudySpec, out: Path, rows: list[dict[str, Any]], complete: bool) -> StudyResult:
+def summarize(spec: StudySpec, out: Path, rows: list[dict[str, Any]], complete: bool,
+              marks: Sequence[figures.Mark] = ()) -> StudyResult:
     """Write sweep.json (the study, per-cell statistics) and the figures from ``rows``."""
     cells = cell_stats(spec, rows)
     path = out / SUMMARY
@@ -188,7 +191,7 @@ def summarize(spec: StudySpec, out: Path, rows: list[dict[str, Any]], complete: 
     files = [path]
     if figures.drawable(spec):
         prob, force = (out / name for name in FIGURES)
-        figures.probability_figure(spec, cells, prob)
-        figures.peak_force_figure(spec, cells, force)
+        figures.probability_figure(spec, cells, prob, marks)
+        figures.peak_force_figure(spec, cells, force, marks)
         files += [prob, force]
     return StudyResult(spec, out, rows, cells, complete, files)

@@ -39,9 +39,13 @@ def _axis_label(key: str) -> str:
     return f"{label(key)} [{unit}]" if unit else label(key)
 
 
+Mark = dict[str, float]  # a point to mark on every map: a value for each of the two axes (schema keys)
+
+
 def _panels(spec: StudySpec, cells: list[dict[str, Any]], values: list[tuple[str, Any, Any, str]],
-            path: Path, cbar: str, vmax: float | None, note: str = "") -> None:
-    """values: (title, value(cell), interval(cell) -> (low, high) or None, colour map) per panel."""
+            path: Path, cbar: str, vmax: float | None, note: str = "", marks: Sequence[Mark] = ()) -> None:
+    """values: (title, value(cell), interval(cell) -> (low, high) or None, colour map) per panel; marks: points
+    drawn as white rings on the maps (two axes only)."""
     from ..plots import save, subplots
 
     n = len(values)
@@ -66,6 +70,8 @@ def _panels(spec: StudySpec, cells: list[dict[str, Any]], values: list[tuple[str
                 for i, j in zip(*np.nonzero(hi - lo > WIDE)):
                     ax.add_patch(Rectangle((ex[i], ey[j]), ex[i + 1] - ex[i], ey[j + 1] - ey[j], fill=False,
                                            hatch="///", edgecolor="white", linewidth=0.0))
+            for m in marks:
+                ax.plot(m[kx], m[ky], "o", ms=9, mfc="none", mec="white", mew=2)
             ax.set(xlabel=_axis_label(kx), ylabel=_axis_label(ky))
         elif len(spec.axes) == 1:
             (kx, vx), = spec.axes
@@ -85,7 +91,7 @@ def _panels(spec: StudySpec, cells: list[dict[str, Any]], values: list[tuple[str
     save(fig, path)
 
 
-def probability_figure(spec: StudySpec, cells: list[dict[str, Any]], path: Path) -> None:
+def probability_figure(spec: StudySpec, cells: list[dict[str, Any]], path: Path, marks: Sequence[Mark] = ()) -> None:
     """One panel per event seen in any cell: P(event), hatched / banded by its Wilson interval when inputs
     are varied."""
     seen = [e for e in EVENTS if any(c["events"][e]["count"] for c in cells)] or [EVENTS[0]]
@@ -103,11 +109,11 @@ def probability_figure(spec: StudySpec, cells: list[dict[str, Any]], path: Path)
     if sampled:
         note += (f"; hatched: 95 % Wilson interval wider than {WIDE:g}" if len(spec.axes) == 2
                  else "; band: 95 % Wilson interval")
-    _panels(spec, cells, panels, path, "probability", 1.0, note)
+    _panels(spec, cells, panels, path, "probability", 1.0, note, marks)
 
 
-def peak_force_figure(spec: StudySpec, cells: list[dict[str, Any]], path: Path) -> None:
+def peak_force_figure(spec: StudySpec, cells: list[dict[str, Any]], path: Path, marks: Sequence[Mark] = ()) -> None:
     """The p5, p50 and p95 of the peak contact force per cell [kN]."""
     panels = [(f"peak contact force, p{q}", lambda c, q=q: None if c["peak_force_N"][f"p{q}"] is None
                else c["peak_force_N"][f"p{q}"] / 1e3, None, "magma") for q in QUANTILES]
-    _panels(spec, cells, panels, path, "kN", None)
+    _panels(spec, cells, panels, path, "kN", None, marks=marks)

@@ -167,6 +167,21 @@ class StudySpec:
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
+def parse_mark(text: str, spec: StudySpec) -> dict[str, float]:
+    """``--mark beta=-135,V=0.2``: a point to mark on the maps, a value for each of the study's two axes."""
+    axes = [k for k, _ in spec.axes]
+    if len(axes) != 2:
+        raise StudyError(f"--mark {text!r}: marks go on maps, which need two grid axes (this study has {len(axes)})")
+    allowed = f"allowed {label(axes[0])}=X,{label(axes[1])}=Y (the study's two axes)"
+    try:
+        point = {resolve(n.strip()).key: float(v) for n, v in (item.split("=") for item in text.split(","))}
+    except (ParameterError, ValueError):
+        raise StudyError(f"--mark {text!r}: {allowed}") from None
+    if sorted(point) != sorted(axes) or text.count(",") != 1:
+        raise StudyError(f"--mark {text!r}: {allowed}")
+    return point
+
+
 def label(key: str) -> str:
     """The paper's symbol of a key if it has one, else the key."""
     return resolve(key).symbol or resolve(key).key
