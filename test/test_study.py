@@ -74,6 +74,18 @@ def test_other_definitions_refused():
         build({"grid": {}})
 
 
+def test_marks_name_the_two_axes():
+    from amb_plant.study.spec import parse_mark
+
+    spec = build(axes=["beta=-180:165:15", "V=0.1,0.2"])
+    assert parse_mark("beta=-135,V=0.2", spec) == {"initial.beta_deg": -135.0, "initial.speed": 0.2}
+    for bad in ("beta=-135", "beta=x,V=1", "mu=1,V=0.2", "beta=1,V=2,V=3"):
+        with pytest.raises(StudyError, match="allowed beta=X,V=Y"):
+            parse_mark(bad, spec)
+    with pytest.raises(StudyError, match="need two grid axes"):
+        parse_mark("beta=0,V=0.2", build(axes=["beta=0"]))
+
+
 def test_yaml_section_and_command_line_merge():
     spec = build({"axes": {"beta": "-90:90:90", "V": [0.1, 0.2]}, "vary": {"mu": "uniform:0.05:0.15"}, "samples": 4},
                  axes=["V=0.3"], vary=["k_b=lognormal:2e8:0.2"], sampler="lhs")
