@@ -43,6 +43,7 @@ lint: setup
 
 bench: setup
 	$(BIN)/python bench/bench_kernel.py
+	$(BIN)/python bench/bench_study.py
 	$(BIN)/python bench/bench_ros.py
 	$(BIN)/python bench/bench_realtime.py
 	$(BIN)/python bench/bench_analyze.py
