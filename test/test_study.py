@@ -198,7 +198,8 @@ def _amb(*args, **kw):
 def test_cli_refuses_bad_studies_in_one_line(tmp_path):
     for args, words in ((["--vary", "e=normal:0.2e-3:0.1e-3"], ["--vary e=", "outside e's allowed range"]),
                         (["--axis", "beta"], ["--axis 'beta' must look like KEY=VALUES"]),
-                        (["--workers", "-1"], ["--workers -1", "allowed an integer >= 0"])):
+                        (["--workers", "-1"], ["--workers -1", "allowed an integer >= 0"]),
+                        (["--workers", "2", "--scheduler", "tcp://127.0.0.1:9"], ["not allowed with --scheduler"])):
         proc = _amb("sweep", *args, "--out", str(tmp_path / "x"))
         assert proc.returncode == 2, proc.stderr
         line, = proc.stderr.splitlines()

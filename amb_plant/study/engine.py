@@ -87,7 +87,7 @@ def client_for(scheduler: str | None, workers: int | None):
     address = scheduler or os.environ.get("DASK_SCHEDULER_ADDRESS")
     if address:
         if workers is not None:
-            raise StudyError("--workers sizes the local cluster: not allowed with --scheduler / DASK_SCHEDULER_ADDRESS")
+            raise StudyError("--workers sizes the local cluster: not allowed with DASK_SCHEDULER_ADDRESS set")
         try:
             return Client(address, timeout=10)
         except OSError as err:
@@ -158,6 +158,8 @@ def run_study(spec: StudySpec, base: Config, out: str | Path, *, workers: int | 
         raise StudyError(f"--workers {workers}: allowed an integer >= 0 (0: in this process, without Dask)")
     if batch is not None and batch < 1:
         raise StudyError(f"--batch {batch}: allowed an integer >= 1")
+    if workers is not None and scheduler:
+        raise StudyError("--workers sizes the local cluster (0: no cluster): not allowed with --scheduler")
     store = Store(Path(out), spec, base, resume=resume, force=force)
     own = client is None and workers != 0 and len(store.done) < spec.total
     complete = False

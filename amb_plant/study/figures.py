@@ -16,8 +16,6 @@ import numpy as np
 from .spec import StudySpec, label
 from .stats import EVENTS, QUANTILES, WIDE, grid_of
 
-UNITS = {"initial.beta_deg": "deg", "initial.speed": "m/s"}
-
 
 def drawable(spec: StudySpec) -> bool:
     return len(spec.axes) <= 2
