@@ -11,8 +11,18 @@ import hashlib
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent
-SOURCES = ("contact.py", "magnetic.py", "race.py", "kernel.py", "layout.py", "bearings/__init__.py",
-           "bearings/bush.py", "bearings/rolling.py", "../amb_controller/pid.py")
+COMPILED_ELSEWHERE = ("layout.py", "../amb_controller/pid.py")  # read or compiled by the kernel, no njit of their own
+
+
+def compiled_sources() -> tuple[str, ...]:
+    """Every module of the package that compiles with numba (its text names njit), and COMPILED_ELSEWHERE: found,
+    not listed, so that a new compiled module cannot be missed."""
+    found = sorted(str(p.relative_to(ROOT)) for p in ROOT.rglob("*.py")
+                   if p.name != "jitcache.py" and "njit" in p.read_text(encoding="utf-8"))
+    return (*found, *COMPILED_ELSEWHERE)
+
+
+SOURCES = compiled_sources()
 STAMP = ROOT / "__pycache__" / "numba_sources.fingerprint"
 
 

@@ -1,32 +1,19 @@
-"""Compiled (numba) kernel: equations of motion (eq 7), one 100 us tick, and the headless loop.
+"""Compiled (numba) kernel: one 100 us tick, contact episodes, and the headless loop.
 
 State vector s [m, m/s]: rotor x, y, vx, vy, then auxiliary bearing x, y, vx, vy (fixed frame, relative
-to the housing). Within a tick the control voltages are held (zero-order hold) and the state is advanced
-by classical RK4 substeps (contact_tick). The stiff part is the bearing mass: on its mount it is
-over-damped with time constants 14 and 36 us, and between contact and mount it rings near 16 kHz, so one
-explicit step of 100 us is unstable. The count (amb_plant.substeps): plant.auto_substeps' static one,
-|h lambda| <= 1.6 at 100 kN (8 substeps of 12.5 us for the case study), for a tick that starts out of
-contact and for a given sim.substeps; in contact, with the automatic count, each tick sizes its own for
-its force at |h lambda| <= 2.0 (6 in the case study's 15 kN rub). Convergence with the substep is tested
-(test/test_case_study.py).
+to the housing), then the rolling model's race angle and speed. Within a tick the control voltages are
+held (zero-order hold) and the state is advanced by classical RK4 substeps of the equations of motion
+(amb_plant.motion, eq 7) in contact_tick, or by free_flight.free_tick where no contact can start within
+the tick. The stiff part is the bearing mass: on its mount it is over-damped with time constants 14 and
+36 us, and between contact and mount it rings near 16 kHz, so one explicit step of 100 us is unstable.
+The count (amb_plant.substeps): plant.auto_substeps' static one, |h lambda| <= 1.6 at 100 kN (8 substeps
+of 12.5 us for the case study), for a tick that starts out of contact and for a given sim.substeps; in
+contact, with the automatic count, each tick sizes its own for its force at |h lambda| <= 2.0 (6 in the
+case study's 15 kN rub). Convergence with the substep is tested (test/test_case_study.py).
 
-Out of contact rotor and bearing are decoupled, the bearing on its mount is linear and the rotor is slow
-(20 kg on the AMB: rates of Omega and sqrt(k_s / m_r)). A tick in which no contact is possible at all
-(no_contact: not in contact, no base pulse, and bounds on how far rotor and bearing can move within the
-tick keep them apart) is therefore advanced by free_tick: the rotor by ``n_free`` RK4 substeps of its
-own equation (plant.free_substeps: 1 for the case study), the bearing by the exact solution of its mount.
-The bounds hold for the exact motion, so no contact onset is missed or moved: every tick that could
-touch takes the substeps above (test/test_kernel_speed_paths.py compares with contact_tick everywhere).
 After a contact the bearing's state decays exponentially on its mount, and would reach subnormal floats
 (about 100 times slower arithmetic) after some 25 ms: each bearing coordinate below FLUSH = 1e-200 (m,
 m/s), physically nothing, is set to exact zero after every tick.
-
-Forces on the rotor: eq 6 per axis, Hertz contact (eq 3) along the normal n from bearing to rotor
-centre, Coulomb friction mu f_c against the slip velocity of the rotor surface over the bearing at the
-contact point, (v_r - v_b).t + Omega R_r with t = n rotated +90 deg (its sign smoothed over
-``slip_smoothing`` m/s), unbalance m_r e Omega^2 at angle Omega t + phi, and the inertial force of a
-base half-sine acceleration pulse. The bearing gets the opposite contact and friction forces, its mount
-k_b, c_b, and its own inertial force.
 
 Contact episodes are tracked at substep resolution; onset and end times are interpolated linearly in
 the penetration between substeps.
@@ -46,15 +33,14 @@ from numba import njit
 from amb_controller.pid import pid_update as _pid_update_py
 
 from . import bearings, jitcache
-from .contact import contact_force, scaled_force
 from .layout import (  # the layouts of p, s, the monitor and the record rows
-    A_H, A_OVER_B, B_H, C_B, C_M, C_R, DT, ECC, F_SAT, H_TICK, INV_M_B, INV_M_R, K_B, K_F, K_M, M_B, M_R, MON_COUNT,
-    MON_DIVERGED, MON_IN, MON_LAST_END, MON_MAX, MON_PEAK, MON_PEN, MON_SIZE, MON_SLIP_PREV, MON_T, MON_TICK_PEAK,
-    N_FREE, N_SUB, OMEGA, PHI, PULSE_AX, PULSE_AY, PULSE_T, PULSE_T0, R_B, R_CONTACT, R_FC, R_FPEAK, R_R,
-    R_RACE_ANGLE, R_RACE_SPEED, R_T, R_VCX, R_VCY, R_VXB, R_VXR, R_VYB, R_VYR, R_XB, R_XR, R_YB, R_YR, RACE_ANGLE,
-    RACE_SPEED, V_0, VXB, VXR, VYB, VYR, XB, XR, YB, YR,
+    DT, H_TICK, MON_COUNT, MON_DIVERGED, MON_IN, MON_LAST_END, MON_MAX, MON_PEAK, MON_PEN, MON_SIZE, MON_SLIP_PREV,
+    MON_T, MON_TICK_PEAK, N_SUB, OMEGA, PHI, R_B, R_CONTACT, R_FC, R_FPEAK, R_RACE_ANGLE, R_RACE_SPEED, R_T, R_VCX,
+    R_VCY, R_VXB, R_VXR, R_VYB, R_VYR, R_XB, R_XR, R_YB, R_YR, RACE_ANGLE, RACE_SPEED, V_0, VXB, VXR, VYB, VYR, XB,
+    XR, YB, YR,
 )
-from .magnetic import saturated_force
+from .free_flight import free_tick, no_contact
+from .motion import derivs, geometry, state_force
 from .substeps import GROWTH, contact_substeps
 
 jitcache.check()   # before anything compiled is loaded (numba loads a cache at the first call)
@@ -62,7 +48,6 @@ jitcache.check()   # before anything compiled is loaded (numba loads a cache at 
 pid_update = njit(cache=True)(_pid_update_py)
 
 FLUSH = 1e-200         # bearing coordinates [m, m/s] below this are set to 0 after a tick (module doc)
-REACH_MARGIN = 1e-3    # share of c_r kept clear by no_contact beyond the bounds of the reach
 
 
 def new_monitor() -> np.ndarray:
@@ -71,76 +56,6 @@ def new_monitor() -> np.ndarray:
     mon[MON_DIVERGED] = np.nan
     mon[MON_SLIP_PREV] = np.nan
     return mon
-
-
-@njit(cache=True, inline="always")
-def base(t, p):
-    """Inertial acceleration [m/s^2] of the base half-sine pulse at time t (0 outside it)."""
-    if p[PULSE_T] > 0.0 and p[PULSE_T0] <= t <= p[PULSE_T0] + p[PULSE_T]:
-        w = math.sin(math.pi * (t - p[PULSE_T0]) / p[PULSE_T])
-        return p[PULSE_AX] * w, p[PULSE_AY] * w
-    return 0.0, 0.0
-
-
-@njit(cache=True, inline="always")
-def geometry(y, p):
-    """Contact in a state y = (x_r, y_r, vx_r, vy_r, x_b, y_b, vx_b, vy_b): penetration dr - c_r [m], normal
-    force f_c [N] (eq 3; 0 out of contact), the normal n from bearing to rotor centre and the rotor's surface
-    speed over the stationary bearing at the contact point, (v_r - v_b).t + Omega R_r [m/s] (Omega R_r out of
-    contact, n = 0). Stage 1 of a substep hands f_c and that speed to bearings.before_substep as well."""
-    xr, yr, vxr, vyr, xb, yb, vxb, vyb = y
-    dx = xr - xb
-    dy = yr - yb
-    dr = math.sqrt(dx * dx + dy * dy)
-    pen = dr - p[C_R]
-    if pen <= 0.0:
-        return pen, 0.0, 0.0, 0.0, p[OMEGA] * p[R_R]
-    inv = 1.0 / dr
-    nx = dx * inv
-    ny = dy * inv
-    slip = -(vxr - vxb) * ny + (vyr - vyb) * nx + p[OMEGA] * p[R_R]
-    return pen, scaled_force(pen * p[A_OVER_B], p[B_H]), nx, ny, slip
-
-
-@njit(cache=True, inline="always")
-def rotor_accel(xr, yr, vcx, vcy, cu, su, fx, fy, bx, by, p):
-    """Rotor acceleration [m/s^2] (eq 7): AMB (eq 6) per axis, the contact force (fx, fy) [N], the
-    unbalance at direction (cu, su) and the base's inertial acceleration (bx, by)."""
-    unb = p[M_R] * p[ECC] * p[OMEGA] * p[OMEGA]
-    fmx = saturated_force(xr, vcx, p[C_M], p[F_SAT], p[K_F], p[V_0])
-    fmy = saturated_force(yr, vcy, p[C_M], p[F_SAT], p[K_F], p[V_0])
-    inv_m = p[INV_M_R]
-    return (fmx + fx + unb * cu) * inv_m - bx, (fmy + fy + unb * su) * inv_m - by
-
-
-@njit(cache=True, inline="always")
-def derivs(t, y, vcx, vcy, cu, su, p, slide_sign, hold, g):
-    """Time derivatives of the state y (eq 7, the order of geometry's y) given its contact g = geometry(y, p).
-
-    cu, su: cos and sin of the unbalance angle Omega t + phi at time t (the caller rotates them);
-    slide_sign, hold: the bearing model's friction state over the substep (bearings.before_substep).
-    """
-    xr, yr, vxr, vyr, xb, yb, vxb, vyb = y
-    pen, fc, nx, ny, slip = g
-    fx = 0.0
-    fy = 0.0
-    if pen > 0.0:
-        ff = bearings.friction(fc, slip, slide_sign, hold, p)
-        fx = -fc * nx + ff * ny
-        fy = -fc * ny - ff * nx
-    bx, by = base(t, p)
-    axr, ayr = rotor_accel(xr, yr, vcx, vcy, cu, su, fx, fy, bx, by, p)
-    inv_m = p[INV_M_B]
-    axb = (-fx - p[C_B] * vxb - p[K_B] * xb) * inv_m - bx
-    ayb = (-fy - p[C_B] * vyb - p[K_B] * yb) * inv_m - by
-    return vxr, vyr, axr, ayr, vxb, vyb, axb, ayb
-
-
-@njit(cache=True)
-def state_force(s, p):
-    """Normal contact force [N] in state ``s``."""
-    dr = math.hypot(s[XR] - s[XB], s[YR] - s[YB])
-    return contact_force(dr - p[C_R], p[A_H], p[B_H])
 
 
 @njit(cache=True)
@@ -203,92 +118,6 @@ def advance(t, s, vcx, vcy, p, mon, episodes):
     if not valid and math.isnan(mon[MON_DIVERGED]):
         mon[MON_DIVERGED] = t + p[DT]
     return peak, share
-
-
-@njit(cache=True)
-def no_contact(t, s, p, mon):
-    """True if rotor and bearing cannot touch within the tick from t [s] (module doc): not in contact
-    now, no base pulse during the tick, and the rotor's reach within the tick, |r_r| + |v_r| dt +
-    a_max dt^2 / 2 with a_max its largest acceleration without contact (sqrt 2 times the AMB's saturation
-    force k_m / k_f plus the unbalance m_r e Omega^2, over m_r), plus the bearing's, whose mount energy
-    can only decrease out of contact (|r_b| <= sqrt(|r_b|^2 + m_b |v_b|^2 / k_b)), stays below
-    (1 - REACH_MARGIN) c_r. Never with p[N_FREE] = 0 (contact_tick every tick, as the tests compare)."""
-    dt = p[DT]
-    pulse = p[PULSE_T] > 0.0 and p[PULSE_T0] <= t + dt and t <= p[PULSE_T0] + p[PULSE_T]
-    if p[N_FREE] == 0.0 or mon[MON_IN] == 1.0 or pulse:
-        return False
-    a_max = (math.sqrt(2.0) * p[K_M] / p[K_F] + p[M_R] * p[ECC] * p[OMEGA] * p[OMEGA]) / p[M_R]
-    rotor = math.sqrt(s[XR] * s[XR] + s[YR] * s[YR]) + math.sqrt(s[VXR] * s[VXR] + s[VYR] * s[VYR]) * dt \
-        + 0.5 * a_max * dt * dt
-    bearing = math.sqrt(s[XB] * s[XB] + s[YB] * s[YB] + p[M_B] / p[K_B] * (s[VXB] * s[VXB] + s[VYB] * s[VYB]))
-    return rotor + bearing < (1.0 - REACH_MARGIN) * p[C_R]
-
-
-@njit(cache=True, inline="always")
-def mount_step(h, p):
-    """Exact step of the bearing on its mount alone, m_b x'' + c_b x' + k_b x = 0 per axis: the entries
-    (f00, f01, f10, f11) of exp(A h), A = [[0, 1], [-k_b/m_b, -c_b/m_b]], mapping (x, v) at the start to the
-    end. With a = -c_b / 2 m_b and b^2 = a^2 - k_b / m_b, exp(A h) = C I + S (A - a I), where C, S are
-    e^{ah} cosh(bh), e^{ah} sinh(bh) / b (over-damped, written without overflow), e^{ah} cos(wh),
-    e^{ah} sin(wh) / w with w^2 = -b^2 (under-damped), e^{ah}, h e^{ah} (critical)."""
-    k = p[K_B] / p[M_B]
-    a = -0.5 * p[C_B] / p[M_B]
-    q = a * a - k
-    if q > 0.0:
-        b = math.sqrt(q)
-        e1 = math.exp((a + b) * h)       # the slow mode, a + b <= 0
-        sh = -e1 * math.expm1(-2.0 * b * h) / (2.0 * b)
-        ch = e1 - b * sh
-    elif q < 0.0:
-        w = math.sqrt(-q)
-        e = math.exp(a * h)
-        ch = e * math.cos(w * h)
-        sh = e * math.sin(w * h) / w
-    else:
-        ch = math.exp(a * h)
-        sh = h * ch
-    return ch - a * sh, sh, -k * sh, ch + a * sh
-
-
-@njit(cache=True)
-def free_tick(t, s, vcx, vcy, p, mon):
-    """One tick without contact (no_contact holds): the rotor by p[N_FREE] RK4 substeps of its own
-    equation (rotor_accel without contact or pulse), the bearing by the exact mount_step; the bearing
-    model's state still once per substep of the contact path (before_substep out of contact)."""
-    dt = p[DT]
-    xr, yr, vxr, vyr = s[XR], s[YR], s[VXR], s[VYR]
-    pen = math.sqrt((xr - s[XB]) ** 2 + (yr - s[YB]) ** 2) - p[C_R]
-    n = int(p[N_FREE])
-    h = dt / n
-    ang = p[OMEGA] * t + p[PHI]
-    c0, s0 = math.cos(ang), math.sin(ang)
-    ch, sh = math.cos(0.5 * p[OMEGA] * h), math.sin(0.5 * p[OMEGA] * h)
-    q = 0.5 * h
-    w = h / 6.0
-    for _ in range(n):
-        cm, sm = c0 * ch - s0 * sh, s0 * ch + c0 * sh
-        c1, s1 = cm * ch - sm * sh, sm * ch + cm * sh
-        ax1, ay1 = rotor_accel(xr, yr, vcx, vcy, c0, s0, 0.0, 0.0, 0.0, 0.0, p)
-        ax2, ay2 = rotor_accel(xr + q * vxr, yr + q * vyr, vcx, vcy, cm, sm, 0.0, 0.0, 0.0, 0.0, p)
-        ax3, ay3 = rotor_accel(xr + q * (vxr + q * ax1), yr + q * (vyr + q * ay1), vcx, vcy, cm, sm,
-                               0.0, 0.0, 0.0, 0.0, p)
-        ax4, ay4 = rotor_accel(xr + h * (vxr + q * ax2), yr + h * (vyr + q * ay2), vcx, vcy, c1, s1,
-                               0.0, 0.0, 0.0, 0.0, p)
-        xr += h * (vxr + w * (ax1 + ax2 + ax3))
-        yr += h * (vyr + w * (ay1 + ay2 + ay3))
-        vxr += w * (ax1 + 2.0 * ax2 + 2.0 * ax3 + ax4)
-        vyr += w * (ay1 + 2.0 * ay2 + 2.0 * ay3 + ay4)
-        c0, s0 = c1, s1
-    s[XR], s[YR], s[VXR], s[VYR] = xr, yr, vxr, vyr
-    f00, f01, f10, f11 = mount_step(dt, p)
-    xb, vxb, yb, vyb = s[XB], s[VXB], s[YB], s[VYB]
-    s[XB], s[VXB] = f00 * xb + f01 * vxb, f10 * xb + f11 * vxb
-    s[YB], s[VYB] = f00 * yb + f01 * vyb, f10 * yb + f11 * vyb
-    n_sub = int(p[N_SUB])
-    for _ in range(n_sub):
-        bearings.before_substep(s, 0.0, p[OMEGA] * p[R_R], dt / n_sub, p, mon)
-    mon[MON_PEN] = pen
-    mon[MON_T] = t
 
 
 @njit(cache=True)

@@ -38,7 +38,7 @@ PARAMETERS = (
     ("J_i", "kg m^2", "rolling model: inner race inertia", "bearing.race_inertia"),
     ("T_0", "N m", "rolling model: race drag torque, Coulomb part", "bearing.race_drag_torque"),
     ("c_d", "N m s", "rolling model: race drag torque per unit speed", "bearing.race_drag_damping"),
-    ("n_free", "1", "RK4 substeps per tick of the rotor alone while no contact is possible (kernel.free_tick)", ""),
+    ("n_free", "1", "RK4 substeps per tick of the rotor alone where no contact can start (free_flight.free_tick)", ""),
     ("h_tick", "1", "|h lambda| a contact tick sizes its own substeps for (substeps.H_TICK; 0: n_sub every tick)", ""),
     ("inv_m_r", "1/kg", "1 / m_r (the kernel multiplies: no division by a constant in its stages)", ""),
     ("inv_m_b", "1/kg", "1 / m_b", ""),

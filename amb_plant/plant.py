@@ -79,7 +79,7 @@ H_FREE = 0.1  # |h omega| allowed for the rotor's RK4 substep while no contact i
 
 
 def free_substeps(cfg: Config, n_sub: int) -> int:
-    """Rotor substeps per tick while no contact is possible (kernel.free_tick): h omega <= H_FREE for the
+    """Rotor substeps per tick while no contact is possible (free_flight.free_tick): h omega <= H_FREE for the
     rotor alone, omega the larger of the spin (the unbalance forcing) and the AMB's unstable rate
     sqrt(k_s / m_r); 1 for the case study. A tick count n_sub set other than auto_substeps scales it alike
     (so that halving sim.substeps' step halves this one too)."""

@@ -1,4 +1,4 @@
-"""The kernel's out-of-contact path (kernel.no_contact / free_tick) and its flush of the bearing's decay:
+"""The kernel's out-of-contact path (free_flight.no_contact / free_tick) and its flush of the bearing's decay:
 the exact mount step against the closed form, no contact onset missed or moved against the all-substeps
 path, and no subnormal floats after a long free flight."""
 
@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from amb_plant import Config, simulate
-from amb_plant import kernel as K
+from amb_plant import free_flight as F
 from amb_plant import layout as L
 from amb_plant import plant as plant_module
 from amb_plant.plant import Plant
@@ -33,7 +33,7 @@ def test_exact_mount_step_is_the_closed_form_solution(c_b):
     m, k = p[L.M_B], p[L.K_B]
     x0, v0 = 3e-6, -0.02
     for h in (1e-6, 1e-5, 1e-4):
-        f00, f01, f10, f11 = K.mount_step.py_func(h, p)
+        f00, f01, f10, f11 = F.mount_step.py_func(h, p)
         x, v = closed_form(m, c_b, k, x0, v0, h)
         scale_x, scale_v = abs(x0) + abs(v0) * h, abs(v0) + abs(x0) * math.sqrt(k / m)
         assert f00 * x0 + f01 * v0 == pytest.approx(x, abs=1e-12 * scale_x)
@@ -45,7 +45,7 @@ def test_critically_damped_mount_step_is_x0_plus_slope_times_t_times_the_decay()
     p[L.C_B] = 2.0 * math.sqrt(p[L.K_B] * p[L.M_B])
     a = p[L.C_B] / (2.0 * p[L.M_B])
     h, x0, v0 = 2e-5, 1e-6, 0.01
-    f00, f01, _, _ = K.mount_step.py_func(h, p)
+    f00, f01, _, _ = F.mount_step.py_func(h, p)
     assert f00 * x0 + f01 * v0 == pytest.approx((x0 + (v0 + a * x0) * h) * math.exp(-a * h), rel=1e-9)
 
 
@@ -90,16 +90,16 @@ def test_the_out_of_contact_path_changes_a_free_flight_only_at_truncation_level(
 def test_no_contact_refuses_a_tick_that_could_touch_or_has_a_pulse():
     plant = Plant(CFG.with_values({"x_r0": 0.0, "V": 0.0}))
     s, p, mon = plant.state, plant.p, plant.monitor
-    assert K.no_contact(0.0, s, p, mon)
+    assert F.no_contact(0.0, s, p, mon)
     s[L.XR] = p[L.C_R] - 1e-5             # 10 um from the bush, moving towards it at 0.2 m/s: 20 um a tick
     s[L.VXR] = 0.2
-    assert not K.no_contact(0.0, s, p, mon)
+    assert not F.no_contact(0.0, s, p, mon)
     s[L.VXR] = -0.2                       # moving away: the bound is on the speed, not its direction
-    assert not K.no_contact(0.0, s, p, mon)
+    assert not F.no_contact(0.0, s, p, mon)
     s[L.XR], s[L.VXR] = 0.0, 0.0
     plant.pulse(10.0, 5e-3, 0.0, start=2e-3)
-    assert not K.no_contact(1.95e-3, s, p, mon) and not K.no_contact(6.9e-3, s, p, mon)
-    assert K.no_contact(7.1e-3, s, p, mon) and K.no_contact(1.85e-3, s, p, mon)
+    assert not F.no_contact(1.95e-3, s, p, mon) and not F.no_contact(6.9e-3, s, p, mon)
+    assert F.no_contact(7.1e-3, s, p, mon) and F.no_contact(1.85e-3, s, p, mon)
 
 
 def test_no_subnormal_floats_after_a_long_free_flight():
