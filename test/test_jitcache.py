@@ -23,3 +23,28 @@ def test_a_changed_source_drops_the_cached_machine_code(tmp_path, monkeypatch):
     os.utime(contact, ns=(1, 10**9))
     assert jitcache.check() and list(cache.iterdir()) == []               # the contact law changed: dropped
     assert not jitcache.check()
+
+
+def test_every_compiled_function_the_kernel_can_reach_is_fingerprinted():
+    # a compiled function whose file is not in SOURCES would be loaded stale after an edit of that file
+    import importlib
+    import pkgutil
+    from pathlib import Path
+
+    from numba.core.registry import CPUDispatcher
+
+    import amb_plant
+    import amb_plant.kernel  # noqa: F401  (loads the compiled modules)
+
+    seen = set()
+    for info in pkgutil.walk_packages(amb_plant.__path__, "amb_plant."):
+        if ".nodes" in info.name:
+            continue
+        module = importlib.import_module(info.name)
+        for value in vars(module).values():
+            if isinstance(value, CPUDispatcher):
+                path = Path(value.py_func.__code__.co_filename).resolve()
+                seen.add(path)
+    fingerprinted = {(jitcache.ROOT / name).resolve() for name in jitcache.SOURCES}
+    assert seen and seen <= fingerprinted, sorted(map(str, seen - fingerprinted))
+    assert (jitcache.ROOT / "substeps.py").resolve() in seen
