@@ -252,15 +252,18 @@ class Config(Mapping[str, Any]):
         return Config({**self._given, **changes})
 
     @classmethod
-    def load(cls, path: str | Path | None = None, overrides: Iterable[str] = (), skip: Iterable[str] = ()) -> "Config":
-        """Defaults, then the YAML file at ``path`` (less its top-level sections ``skip``, which the caller
-        reads, such as amb sweep's ``study:``), then ``key=value`` strings (values parsed as YAML)."""
-        values: dict[str, Any] = {}
-        if path is not None:
-            tree = read_yaml(path)
-            if "study" in tree and "study" not in set(skip):
-                raise ParameterError(f"config file {str(path)!r}: its study: section is read by amb sweep only")
-            values.update(flatten({k: v for k, v in tree.items() if k not in set(skip)}))
+    def load(cls, path: str | Path | None = None, overrides: Iterable[str] = ()) -> "Config":
+        """Defaults, then the YAML file at ``path``, then ``key=value`` strings (values parsed as YAML). A
+        ``study:`` section is refused: amb sweep reads it (amb_plant.study) and the rest by from_sections."""
+        tree = read_yaml(path) if path is not None else {}
+        if "study" in tree:
+            raise ParameterError(f"config file {str(path)!r}: its study: section is read by amb sweep only")
+        return cls.from_sections(tree, overrides)
+
+    @classmethod
+    def from_sections(cls, tree: Mapping[str, Any], overrides: Iterable[str] = ()) -> "Config":
+        """Defaults, then a mapping of sections as a YAML configuration holds them, then ``key=value`` strings."""
+        values: dict[str, Any] = flatten(tree)
         for item in overrides:
             key, sep, text = item.partition("=")
             if not sep:

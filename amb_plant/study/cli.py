@@ -56,8 +56,9 @@ def cmd_sweep(args) -> int:
     from ..cli import config_overrides, config_path
 
     path = config_path(args)
-    base = Config.load(path, config_overrides(args), skip=("study",))
-    section = read_yaml(path).get("study") if path is not None else None
+    tree = dict(read_yaml(path)) if path is not None else {}
+    section = tree.pop("study", None)
+    base = Config.from_sections(tree, config_overrides(args))
     axes = list(args.axis)
     for name, text in (("beta", args.beta), ("V", args.V)):
         if text is not None:
