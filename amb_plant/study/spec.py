@@ -24,6 +24,7 @@ import json
 import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -113,9 +114,9 @@ class StudySpec:
     seed: int = 0
     notes: tuple[str, ...] = field(default=(), compare=False)
 
-    @property
+    @cached_property
     def cells(self) -> list[dict[str, float]]:
-        """The axis values of every cell, in cell order."""
+        """The axis values of every cell, in cell order (made once: design and the engine index it per sample)."""
         names = [k for k, _ in self.axes]
         return [dict(zip(names, combo)) for combo in itertools.product(*(v for _, v in self.axes))]
 
