@@ -44,10 +44,11 @@ PARAMETERS = (
     ("inv_m_b", "1/kg", "1 / m_b", ""),
     ("f_sat", "N", "AMB saturation force k_m / k_f (eq 6)", ""),
     ("a_over_b", "1/m", "eq 3: A / B", ""),
+    ("k_s", "N/m", "AMB negative stiffness at the centre, 4 k_m V_0^2 / c_m^3 (magnetic.linearise)", ""),
 )
 (M_R, R_R, ECC, PHI, OMEGA, M_B, C_B, K_B, C_R, MU, V_EPS, A_H, B_H,
  C_M, K_M, K_F, V_0, DT, N_SUB, PULSE_T0, PULSE_T, PULSE_AX, PULSE_AY, R_B, MODEL, J_I, T_0,
- C_D, N_FREE, H_TICK, INV_M_R, INV_M_B, F_SAT, A_OVER_B) = range(len(PARAMETERS))
+ C_D, N_FREE, H_TICK, INV_M_R, INV_M_B, F_SAT, A_OVER_B, K_S) = range(len(PARAMETERS))
 N_PARAMS = len(PARAMETERS)
 
 # state vector s (fixed frame, relative to the housing)

@@ -31,9 +31,10 @@ def pack(cfg: Config) -> np.ndarray:
     (automatic) N_SUB is auto_substeps' static count and H_TICK > 0 lets each contact tick size its own
     (substeps module); otherwise every tick takes the given count."""
     p = _physics(cfg)
-    p[L.N_SUB] = cfg["sim.substeps"] or _static_count(p)
+    static = _static_count(p)
+    p[L.N_SUB] = cfg["sim.substeps"] or static
     p[L.H_TICK] = 0.0 if cfg["sim.substeps"] else S.H_TICK
-    p[L.N_FREE] = free_substeps(cfg, int(p[L.N_SUB]))
+    p[L.N_FREE] = free_substeps(p, int(p[L.N_SUB]), static)
     return p
 
 
@@ -49,6 +50,7 @@ def _physics(cfg: Config) -> np.ndarray:
     p[L.DT] = 1.0 / cfg["sim.rate_hz"]
     p[L.INV_M_R], p[L.INV_M_B] = 1.0 / p[L.M_R], 1.0 / p[L.M_B]
     p[L.F_SAT], p[L.A_OVER_B] = p[L.K_M] / p[L.K_F], h.a_coef / h.b_coef
+    p[L.K_S] = linearise(cfg["c_m"], cfg["amb.k_m"], cfg["amb.k_f"], cfg["amb.bias_voltage"]).k_s
     return p
 
 
@@ -78,15 +80,14 @@ def auto_substeps(cfg: Config, h_lambda: float = S.H_LAMBDA) -> int:
 H_FREE = 0.1  # |h omega| allowed for the rotor's RK4 substep while no contact is possible
 
 
-def free_substeps(cfg: Config, n_sub: int) -> int:
-    """Rotor substeps per tick while no contact is possible (free_flight.free_tick): h omega <= H_FREE for the
-    rotor alone, omega the larger of the spin (the unbalance forcing) and the AMB's unstable rate
-    sqrt(k_s / m_r); 1 for the case study. A tick count n_sub set other than auto_substeps scales it alike
-    (so that halving sim.substeps' step halves this one too)."""
-    k_s = linearise(cfg["c_m"], cfg["amb.k_m"], cfg["amb.k_f"], cfg["amb.bias_voltage"]).k_s
-    omega = max(abs(cfg["Omega"]), math.sqrt(k_s / cfg["m_r"]))
-    n = math.ceil(omega / (cfg["sim.rate_hz"] * H_FREE))
-    return max(1, math.ceil(n * n_sub / auto_substeps(cfg)))
+def free_substeps(p: np.ndarray, n_sub: int, static: int) -> int:
+    """Rotor substeps per tick while no contact is possible (free_flight.free_tick), for the vector p: h omega
+    <= H_FREE for the rotor alone, omega the larger of the spin (the unbalance forcing) and the AMB's unstable
+    rate sqrt(k_s / m_r); 1 for the case study. A tick count n_sub set other than the static count scales it
+    alike (so that halving sim.substeps' step halves this one too)."""
+    omega = max(abs(p[L.OMEGA]), math.sqrt(p[L.K_S] / p[L.M_R]))
+    n = math.ceil(omega * p[L.DT] / H_FREE)
+    return max(1, math.ceil(n * n_sub / static))
 
 
 class Sample(NamedTuple):

@@ -3,7 +3,7 @@ with them) and read by plant.auto_substeps and preflight for the static count.
 
 The stiff part is the auxiliary bearing: its mass m_b on the mount (k_b, c_b) in parallel with the
 contact's tangent stiffness k_c(f_c), and, far less stiff, the rotor mass on k_c plus the AMB's negative
-stiffness k_s = 4 k_m V_0^2 / c_m^3 (magnetic.linearise). Eq 3, f_c = A pen / (2/3 - ln(f_c / B)),
+stiffness k_s (magnetic.linearise, kept in p by plant.pack). Eq 3, f_c = A pen / (2/3 - ln(f_c / B)),
 differentiated gives k_c = A / (-ln(f_c / B) - 1/3); it is taken as at most A (the secant continuation's
 stiffness beyond eq 3's turning point, contact module) and 0 out of contact. The bearing's rate is the
 larger root magnitude of m_b s^2 + c_b s + k = 0, k = k_b + k_c: (c_b + sqrt(c_b^2 - 4 m_b k)) / 2 m_b when
@@ -27,7 +27,7 @@ import math
 
 from numba import njit
 
-from .layout import A_H, B_H, C_B, C_M, DT, K_B, K_M, M_B, M_R, V_0
+from .layout import A_H, B_H, C_B, DT, K_B, K_S, M_B, M_R
 
 F_DESIGN = 1.0e5  # contact force [N] whose tangent stiffness sizes the static count (2x the paper's peaks)
 H_LAMBDA = 1.6    # |h lambda| of the static count
@@ -55,8 +55,7 @@ def bearing_rate(k_c, p):
 @njit(cache=True)
 def rotor_rate(k_c, p):
     """|lambda| [1/s] of the rotor mass on a contact stiffness k_c [N/m] and the AMB's k_s."""
-    k_s = 4.0 * p[K_M] * p[V_0] * p[V_0] / p[C_M] ** 3
-    return math.sqrt((k_c + k_s) / p[M_R])
+    return math.sqrt((k_c + p[K_S]) / p[M_R])
 
 
 @njit(cache=True)
