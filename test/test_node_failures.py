@@ -217,6 +217,8 @@ def test_a_controller_whose_qos_does_not_match_is_named(procs, client):
     waiting line says who and why instead of only waiting."""
     plant = procs.node("plant", {**QUIET, "sim.duration": 1.0})
     procs.start([sys.executable, "-c", WRONG_QOS], "wrong")
-    client.spin_until(lambda: "does not match" in log_of(plant), 30.0, "the plant naming the mismatch")
-    line = next(ln for ln in log_of(plant).splitlines() if "does not match" in ln)
+    # the first waiting line may come before DDS has the node's name (it then says so); the next ones, 5 s
+    # apart, name it
+    client.spin_until(lambda: "wrong_qos is on amb/command" in log_of(plant), 30.0, "the plant naming the mismatch")
+    line = next(ln for ln in log_of(plant).splitlines() if "wrong_qos is on amb/command" in ln)
     assert "wrong_qos is on amb/command" in line and "BEST_EFFORT" in line and "RELIABLE" in line

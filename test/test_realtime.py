@@ -21,8 +21,12 @@ def plant_levels(client, seconds: float = 60.0, until=None) -> list[tuple[int, s
 
 
 def test_a_tick_slower_than_the_period_is_an_error(procs, client):
-    """Two thousand substeps per tick (about 1 ms of work for a 100 us period): the loop cannot keep up."""
-    procs.node("plant", {**QUIET, "mode": "realtime", "wait_for_controller": False, "sim.duration": 100.0,
+    """Two thousand substeps per tick (about 1 ms of work for a 100 us period): the loop cannot keep up. The
+    rotor rests on the auxiliary bearing (x_r = -c_r, no controller: the AMB's negative stiffness holds it
+    there), so every tick takes the contact path; a rotor that never touches would take the cheap
+    free-flight ticks and keep up."""
+    procs.node("plant", {**QUIET, "initial.x_r": -5e-4, "mode": "realtime", "wait_for_controller": False,
+                         "sim.duration": 100.0,
                          "sim.substeps": 2000, "diagnostics_period": 0.2})
     seen = plant_levels(client, until=lambda s: any(level == DiagnosticStatus.ERROR for level, _ in s))
     assert any("cannot keep up" in text for level, text in seen if level == DiagnosticStatus.ERROR)
@@ -32,7 +36,8 @@ def test_command_age_beyond_the_limit_warns_and_the_designed_delay_is_noted_once
     """controller.delay_samples = 0: no realtime answer can be that fresh (age >= 1 tick), so the log says
     once that the loop is not the designed one; with command_age_warn 0 the diagnostics go WARN."""
     summary = tmp_path / "summary.json"
-    plant = procs.node("plant", {**QUIET, "mode": "realtime", "sim.duration": 1.0, "sim.window": 0.1,
+    # 3 s: fifteen diagnostics periods, so that a test client matched late by DDS still sees some
+    plant = procs.node("plant", {**QUIET, "mode": "realtime", "sim.duration": 3.0, "sim.window": 0.1,
                                  "controller.delay_samples": 0, "command_age_warn": 0.0, "diagnostics_period": 0.2,
                                  "exit_at_end": True, "summary_path": str(summary)})
     procs.node("controller", {**QUIET, "mode": "realtime", "controller.delay_samples": 0})

@@ -81,7 +81,9 @@ class RosPort:
             theirs = [e for e in endpoints if (e.node_name, e.node_namespace) != me]
             if theirs and not matched:
                 q = theirs[0].qos_profile
-                out.append(f"{theirs[0].node_name} is on {topic} but does not match: it has {q.reliability.name} "
+                # the graph may know the endpoint before its node's name: rmw says _NODE_NAME_UNKNOWN_ then
+                who = theirs[0].node_name if "UNKNOWN" not in theirs[0].node_name else "a node not yet named"
+                out.append(f"{who} is on {topic} but does not match: it has {q.reliability.name} "
                            f"{q.durability.name}, the plant {ours.reliability.name} {ours.durability.name} "
                            "(README, QoS)")
         return "; " + "; ".join(out) if out else ""
