@@ -8,6 +8,7 @@ import sys
 import time
 
 import pytest
+from diagnostic_msgs.msg import DiagnosticArray
 from std_srvs.srv import SetBool, Trigger
 
 from amb_plant import Config, simulate
@@ -35,16 +36,27 @@ def test_two_concurrent_experiments_on_one_domain_give_the_headless_numbers(doma
 
 
 def test_a_second_controller_on_the_topics_is_flagged(procs, client, tmp_path):
+    """Two controllers answer every sample: the plant counts the second answers as duplicates, sees two
+    publishers on amb/command, and says so in /diagnostics, the summary and the log. The run lasts until
+    the diagnostics show both (DDS may match the second controller seconds late on a loaded machine;
+    a fixed 1 s run was sometimes over before it had)."""
     summary = tmp_path / "summary.json"
-    # 1 s of logical time (2-4 s of wall time): long enough for DDS to match both controllers both ways on
-    # a loaded machine, so that their answers meet at the plant
-    plant = procs.node("plant", {**QUIET, "sim.duration": 1.0, "sim.window": 0.1, "exit_at_end": True,
-                                 "summary_path": str(summary), "diagnostics_period": 0.05, "start_paused": True})
+    plant = procs.node("plant", {**QUIET, "sim.duration": 100.0, "sim.window": 0.1, "exit_at_end": True,
+                                 "summary_path": str(summary), "diagnostics_period": 0.05})
     procs.node("controller", QUIET, name="one")
     procs.node("controller", QUIET, name="two")
-    client.spin_until(lambda: client.node.count_publishers("/amb/command") == 2, 60.0, "both controllers")
-    assert client.call(SetBool, "/plant/pause", SetBool.Request(data=False)).success
-    assert wait_exit(plant, 60.0) == 0
+    values = {}
+
+    def on_diag(msg):
+        for status in msg.status:
+            if status.name.endswith(": plant"):
+                values.update((kv.key, kv.value) for kv in status.values)
+
+    client.node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 10)
+    client.spin_until(lambda: int(values.get("duplicate_commands", 0)) > 0
+                      and values.get("command_publishers_max") == "2", 90.0, "both controllers' answers")
+    plant.send_signal(signal.SIGINT)
+    assert wait_exit(plant, 30.0) == 0
     s = read_json(summary)
     assert s["interference"] is True and s["command_publishers_max"] == 2 and s["duplicate_commands"] > 0
     assert "interference" in log_of(plant)
