@@ -98,17 +98,25 @@ def test_a_killed_controller_is_reported_and_a_restarted_one_regains_lockstep(pr
     assert s["commands"] - s["late_commands"] > tick - loss["ticks"] - 2 * 2000
 
 
-def test_a_dead_controller_is_reported_in_realtime(procs, tmp_path):
+def test_a_dead_controller_is_reported_in_realtime(procs, client, tmp_path):
+    """The controller is killed once the plant runs under it (a fixed sleep could fall before the start on
+    a loaded machine, or after the end on a fast one); the plant notices within command_timeout."""
     summary = tmp_path / "summary.json"
-    plant = procs.node("plant", {**QUIET, "mode": "realtime", "sim.duration": 3.0, "sim.window": 0.1,
+    plant = procs.node("plant", {**QUIET, "mode": "realtime", "sim.duration": 100.0, "sim.window": 0.1,
                                  "exit_at_end": True, "command_timeout": 0.1, "summary_path": str(summary)})
     controller = procs.node("controller", QUIET)
-    time.sleep(4.0)   # start-up of both (about 2 s here), then some running
+
+    def running():
+        return json.loads(client.call(Trigger, "/plant/contact_state").message)["tick"] > 2000
+
+    client.spin_until(running, 60.0, "the plant running under the controller")
     controller.send_signal(signal.SIGKILL)
-    assert wait_exit(plant, 60.0) == 0
+    controller.wait(10)
+    client.spin_until(lambda: "controller lost" in log_of(plant), 30.0, "the plant noticing the loss")
+    plant.send_signal(signal.SIGINT)
+    assert wait_exit(plant, 30.0) == 0
     s = read_json(summary)
     assert s["controller_lost"] is True and s["missing_commands"] > 0
-    assert "controller lost" in log_of(plant)
 
 
 def test_services_at_the_edges_of_a_run(procs, client):
