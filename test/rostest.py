@@ -129,6 +129,18 @@ class Client:
         self.executor.spin_until_future_complete(future, timeout_sec=timeout)
         return future.result().results
 
+    def plant_statuses(self) -> list:
+        """The plant's /diagnostics statuses (DiagnosticStatus), appended as the client spins."""
+        from diagnostic_msgs.msg import DiagnosticArray
+
+        seen = []
+
+        def on_diagnostics(msg):
+            seen.extend(s for s in msg.status if s.name.endswith(": plant"))
+
+        self.node.create_subscription(DiagnosticArray, "/diagnostics", on_diagnostics, 10)
+        return seen
+
     def spin_until(self, predicate, timeout: float, what: str):
         end = time.time() + timeout
         while time.time() < end:

@@ -8,7 +8,6 @@ import sys
 import time
 
 import pytest
-from diagnostic_msgs.msg import DiagnosticArray
 from std_srvs.srv import SetBool, Trigger
 
 from amb_plant import Config, simulate
@@ -45,16 +44,13 @@ def test_a_second_controller_on_the_topics_is_flagged(procs, client, tmp_path):
                                  "summary_path": str(summary), "diagnostics_period": 0.05})
     procs.node("controller", QUIET, name="one")
     procs.node("controller", QUIET, name="two")
-    values = {}
+    statuses = client.plant_statuses()
 
-    def on_diag(msg):
-        for status in msg.status:
-            if status.name.endswith(": plant"):
-                values.update((kv.key, kv.value) for kv in status.values)
+    def both_seen():
+        values = {kv.key: kv.value for kv in statuses[-1].values} if statuses else {}
+        return int(values.get("duplicate_commands", 0)) > 0 and values.get("command_publishers_max") == "2"
 
-    client.node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 10)
-    client.spin_until(lambda: int(values.get("duplicate_commands", 0)) > 0
-                      and values.get("command_publishers_max") == "2", 90.0, "both controllers' answers")
+    client.spin_until(both_seen, 90.0, "both controllers' answers")
     plant.send_signal(signal.SIGINT)
     assert wait_exit(plant, 30.0) == 0
     s = read_json(summary)

@@ -1,7 +1,7 @@
 """The realtime plant over real DDS: its /diagnostics levels and its log, in situations whose outcome
 does not depend on the machine's timing (timing figures are bench/bench_realtime.py's business)."""
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticStatus
 
 from rostest import log_of, read_json, wait_exit
 
@@ -10,14 +10,9 @@ QUIET = {"rotor.eccentricity": 0.0, "initial.x_r": 0.0, "initial.speed": 0.0}
 
 def plant_levels(client, seconds: float = 60.0, until=None) -> list[tuple[int, str]]:
     """(level, message) of the plant's /diagnostics, until ``until(levels)`` holds."""
-    seen = []
-
-    def on_diag(msg):
-        seen.extend((s.level, s.message) for s in msg.status if s.name.endswith(": plant"))
-
-    client.node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 10)
-    client.spin_until(lambda: until(seen), seconds, "the diagnostics level")
-    return seen
+    statuses = client.plant_statuses()
+    client.spin_until(lambda: until([(s.level, s.message) for s in statuses]), seconds, "the diagnostics level")
+    return [(s.level, s.message) for s in statuses]
 
 
 def test_a_tick_slower_than_the_period_is_an_error(procs, client):
