@@ -37,13 +37,13 @@ from pathlib import Path
 from typing import Any, Iterable, Mapping
 
 import numpy as np
-import yaml
 
 from . import interface as I
 from .bag import BagError, BagReader, stamp_of
 from .events import classify
 from .frames import phase_lag_deg, synchronous_vector
-from .params import BY_KEY, Config, ParameterError, resolve
+from .jsonio import finite
+from .params import BY_KEY, Config, ParameterError, parse_overrides
 from .results import crossing_time, race_spinup, validity_flags
 
 DEFAULT_CONFIG = Path(__file__).resolve().parent.parent / "config" / "case_study.yaml"
@@ -64,17 +64,6 @@ def parse_topics(items: Iterable[str] | Mapping[str, str] | None) -> dict[str, s
             raise ParameterError(f"--topics {key}={name}: allowed KEY=NAME with KEY one of {', '.join(TOPIC_KEYS)}")
         topics[key] = name.strip()
     return topics
-
-
-def parse_overrides(items: Iterable[str]) -> dict[str, Any]:
-    """``key=value`` strings (keys or paper symbols, values parsed as YAML) as {key: value}, as --set."""
-    values: dict[str, Any] = {}
-    for item in items:
-        key, sep, text = item.partition("=")
-        if not sep:
-            raise ParameterError(f"--set {item!r} must look like key=value")
-        values[resolve(key.strip()).key] = yaml.safe_load(text)
-    return values
 
 
 class TouchdownStream:
@@ -336,7 +325,7 @@ class BagAnalysis:
     def as_dict(self) -> dict:
         return {
             "bag": str(self.path),
-            "summary": _json_safe(self.summary()),
+            "summary": finite(self.summary()),
             "episodes": self.episodes,
             "phase_lag_over_time": [{"t_s": t, "lag_deg": lag} for t, lag in self.phase_lag_over_time],
             "counts": self.counts,
@@ -359,17 +348,6 @@ class BagAnalysis:
             return fig
         save(fig, path)
         return None
-
-
-def _json_safe(obj: Any) -> Any:
-    """NaN and infinities as None, recursively (JSON has neither)."""
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    if isinstance(obj, dict):
-        return {k: _json_safe(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_json_safe(v) for v in obj]
-    return obj
 
 
 def _bag_config(bag: BagReader, topic: str | None) -> Config | None:
@@ -541,7 +519,7 @@ def analyze(paths: Iterable[str | Path], out_dir: str | Path, cfg: Config | None
     for a, name, label in zip(analyses, names, labels):
         a.plot(out / f"{name}.png", title=f"{name}: {label}" if label != a.name else name)
         d = {**a.as_dict(), "label": label, "figure": f"{name}.png"}
-        (out / f"{name}.json").write_text(json.dumps(_json_safe(d), indent=1))
+        (out / f"{name}.json").write_text(json.dumps(finite(d), indent=1))
         bags[name] = d
     series = []
     for a, label in zip(analyses, labels):
@@ -575,9 +553,9 @@ def analyze(paths: Iterable[str | Path], out_dir: str | Path, cfg: Config | None
         save(flash_figure(profiles, labels=which), out / "fig5_flash.png")
         figures["fig5"] = "fig5_flash.png"
     combined = {"bags": bags, "figures": figures, "flash": flash, "report": "report.md"}
-    (out / "summary.json").write_text(json.dumps(_json_safe(combined), indent=1))
+    (out / "summary.json").write_text(json.dumps(finite(combined), indent=1))
     (out / "report.md").write_text(report_markdown(analyses, names, labels, figures, flash))
-    return _json_safe(combined)
+    return finite(combined)
 
 
 REPORT_COLUMNS = (("outcome", "outcome", None), ("peak [kN]", "peak_contact_force_N", 1e-3),

@@ -263,17 +263,23 @@ class Config(Mapping[str, Any]):
     @classmethod
     def from_sections(cls, tree: Mapping[str, Any], overrides: Iterable[str] = ()) -> "Config":
         """Defaults, then a mapping of sections as a YAML configuration holds them, then ``key=value`` strings."""
-        values: dict[str, Any] = flatten(tree)
-        for item in overrides:
-            key, sep, text = item.partition("=")
-            if not sep:
-                raise ParameterError(f"--set {item!r} must look like key=value")
-            spec = resolve(key.strip())
-            try:
-                values[spec.key] = _parse_value(spec, text)
-            except yaml.YAMLError as exc:
-                raise ParameterError(f"--set {item!r}: the value is not valid YAML: {_one_line(exc)}") from None
-        return cls(values)
+        return cls({**flatten(tree), **parse_overrides(overrides)})
+
+
+def parse_overrides(items: Iterable[str]) -> dict[str, Any]:
+    """``key=value`` strings (--set: keys or paper symbols) as {schema key: value}, each value read as its
+    setting's kind (``_parse_value``); ParameterError names a malformed item."""
+    values: dict[str, Any] = {}
+    for item in items:
+        key, sep, text = item.partition("=")
+        if not sep:
+            raise ParameterError(f"--set {item!r} must look like key=value")
+        spec = resolve(key.strip())
+        try:
+            values[spec.key] = _parse_value(spec, text)
+        except yaml.YAMLError as exc:
+            raise ParameterError(f"--set {item!r}: the value is not valid YAML: {_one_line(exc)}") from None
+    return values
 
 
 def read_yaml(path: str | Path) -> Mapping[str, Any]:

@@ -114,6 +114,16 @@ def test_set_overrides_the_bag_config(case, case_bag):
     assert a.summary()["steady_contact_force_N"] != case.summary()["steady_contact_force_N"]
 
 
+def test_set_reads_values_as_amb_sim_does(case_bag, tmp_path, capsys):
+    """A word setting stays a word (YAML alone reads ``off`` as false), and a value that is not YAML is a
+    one-line error naming the item, not a traceback."""
+    a = analyze_bag(case_bag, overrides=["controller.law=off"])
+    assert a.cfg["controller.law"] == "off"
+    assert _amb(["analyze", str(case_bag), "--out", str(tmp_path / "o"), "--set", "k_b=[1"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("amb: error: --set 'k_b=[1'") and err.count("\n") == 1
+
+
 def test_foreign_bag_with_other_topic_names_and_no_config(case, case_bag, tmp_path):
     path = tmp_path / "foreign"
     names = {"/amb/contact": "/rig/contact_force", "/amb/state": "/rig/joint_states", "/amb/sensor": "/ns/amb/sensor"}

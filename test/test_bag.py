@@ -9,7 +9,8 @@ import pytest
 import yaml
 
 from amb_plant import Config, interface as I, simulate
-from amb_plant.analysis import _json_safe, analyze_bag
+from amb_plant.analysis import analyze_bag
+from amb_plant.jsonio import finite
 from amb_plant.bag import (TYPESTORE, BagError, BagReader, BagWriter, joint_state, read_bag, vector3_stamped,
                            write_result_bag)
 
@@ -103,7 +104,7 @@ def test_sqlite3_and_mcap_give_the_same_summary(tmp_path, result):
     a = analyze_bag(write_result_bag(result, tmp_path / "m", storage="mcap"))
     b = analyze_bag(write_result_bag(result, tmp_path / "s", storage="sqlite3"))
     assert list(tmp_path.joinpath("m").glob("*.mcap")) and list(tmp_path.joinpath("s").glob("*.db3"))
-    assert _json_safe(a.summary()) == _json_safe(b.summary())
+    assert finite(a.summary()) == finite(b.summary())
     assert a.episodes == b.episodes and a.phase_lag_over_time == b.phase_lag_over_time
     assert a.counts == b.counts
     assert a.summary()["ticks"] == result.ticks
