@@ -40,13 +40,13 @@ import numpy as np
 
 from . import interface as I
 from .bag import BagError, BagReader, stamp_of
+from .cli_options import config_path, default_config, warn
 from .events import classify
 from .frames import phase_lag_deg, synchronous_vector
 from .jsonio import finite
 from .params import BY_KEY, Config, ParameterError, parse_overrides
 from .results import crossing_time, race_spinup, validity_flags
 
-DEFAULT_CONFIG = Path(__file__).resolve().parent.parent / "config" / "case_study.yaml"
 TRACE_POINTS = 20000  # bound on the figure trace (buckets)
 MAX_EPISODES = 100000  # episodes kept in the list (all are counted)
 TOPIC_KEYS = {"contact": I.CONTACT, "state": I.STATE, "config": I.CONFIG}
@@ -396,7 +396,7 @@ def analyze_bag(path: str | Path, cfg: Config | None = None, topics: Mapping[str
         bag_cfg = _bag_config(bag, found["config"])
         source = "bag" if bag_cfg is not None else "argument" if cfg is not None else "default"
         run_cfg: Config = (bag_cfg if bag_cfg is not None else cfg if cfg is not None
-                           else Config.load(DEFAULT_CONFIG if DEFAULT_CONFIG.is_file() else None))
+                           else Config.load(default_config()))
         if overrides:
             run_cfg = run_cfg.with_values(parse_overrides(overrides))
         rate = run_cfg["sim.rate_hz"]
@@ -598,7 +598,7 @@ def report_markdown(analyses, names, labels, figures, flash) -> str:
 
 def cmd_analyze(args) -> int:
     try:
-        fallback = Config.load(args.config if args.config else (DEFAULT_CONFIG if DEFAULT_CONFIG.is_file() else None))
+        fallback = Config.load(config_path(args))
         result = analyze(args.bags, args.out, cfg=fallback, topics=args.topics or None,
                          progress=sys.stderr.isatty() and not args.json, overrides=args.set or ())
     except (BagError, ParameterError) as exc:
@@ -606,7 +606,7 @@ def cmd_analyze(args) -> int:
         return 2
     for d in result["bags"].values():
         for line in d["summary"]["warnings"]:
-            print(f"amb: warning: {line}", file=sys.stderr)
+            warn(line)
     if args.json:
         print(json.dumps(result))
         return 0

@@ -10,43 +10,19 @@ from pathlib import Path
 from .analysis import add_parser as add_analyze_parser
 from .bag_repair import add_parser as add_bag_parser
 from .bag import BagError
+from .cli_options import add_common, config_overrides, config_path, warn
 from .exitcodes import CONTROLLER_LOST, FAILED, INTERRUPTED, OK
 from .jsonio import dumps
 from .params import SCHEMA, Config, ParameterError
 from .study import StudyError
 from .study.cli import add_parser as add_sweep_parser
 
-DEFAULT_CONFIG = Path(__file__).resolve().parent.parent / "config" / "case_study.yaml"
 END_CODES = {"completed": OK, "interrupted": INTERRUPTED, "diverged": FAILED}  # amb sim's exit code by summary end
 NODES = ("plant", "controller")
 
 
-def config_path(args) -> Path | None:
-    """--config, else config/case_study.yaml when there is one (a source checkout), else the defaults."""
-    return args.config if args.config else (DEFAULT_CONFIG if DEFAULT_CONFIG.is_file() else None)
-
-
-def config_overrides(args) -> list[str]:
-    """--set items, then --duration as sim.duration."""
-    overrides = list(args.set or [])
-    if getattr(args, "duration", None) is not None:
-        overrides.append(f"sim.duration={args.duration}")
-    return overrides
-
-
 def _config(args) -> Config:
     return Config.load(config_path(args), config_overrides(args))
-
-
-def _common(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--config", type=Path, help="YAML configuration (default: config/case_study.yaml)")
-    p.add_argument("--set", action="append", metavar="KEY=VALUE",
-                   help="override a parameter; paper symbols (m_r, c_r, beta, ...) accepted; repeatable")
-    p.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
-
-
-def warn(text: str) -> None:
-    print(f"amb: warning: {text}", file=sys.stderr)
 
 
 def check_output(path: Path | None, option: str, suffixes: tuple[str, ...]) -> None:
@@ -207,22 +183,22 @@ def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="amb", description=__doc__)
     sub = ap.add_subparsers(dest="command", required=True)
     p = sub.add_parser("sim", help="run the touchdown case headless and summarise it")
-    _common(p)
+    add_common(p)
     p.add_argument("--duration", type=float, help="simulated time [s] (sets sim.duration)")
     p.add_argument("--plot", type=Path, metavar="PNG", help="write the figure 2/3 panels")
     p.add_argument("--out", type=Path, metavar="FILE", help="write the time series (.npz or .csv)")
     p.set_defaults(func=cmd_sim)
     p = sub.add_parser("flash", help="flash temperature rise over the contact zone (eqs 10-11)")
-    _common(p)
+    add_common(p)
     p.add_argument("--plot", type=Path, metavar="PNG", help="write the figure 5 style profile")
     p.set_defaults(func=cmd_flash)
-    add_sweep_parser(sub, _common)
+    add_sweep_parser(sub)
     for name, what in (("plant", "the plant node"), ("controller", "the controller node (PID + harmonic)")):
         p = sub.add_parser(name, help=f"run {what}: amb {name} [--ros-args -p key:=value ...]")
         p.add_argument("ros_args", nargs=argparse.REMAINDER, help="ROS arguments, e.g. --ros-args -p mode:=realtime")
         p.set_defaults(func=cmd_node)
     p = sub.add_parser("experiment", help="plant and controller as separate processes over ROS 2, summarised")
-    _common(p)
+    add_common(p)
     p.add_argument("--duration", type=float, help="logical time [s] (sets sim.duration)")
     p.add_argument("--mode", default="lockstep", help="lockstep (default), realtime or internal")
     p.add_argument("--bag", type=Path, metavar="DIR", help="record every topic to this rosbag2 directory")

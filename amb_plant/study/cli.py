@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 
+from ..cli_options import add_common, config_overrides, config_path, warn
 from ..exitcodes import INTERRUPTED, OK
 from ..jsonio import dumps
 from ..params import Config, read_yaml
@@ -13,13 +13,13 @@ from ..params import Config, read_yaml
 DEFAULT_BETA = "-180:165:15"
 
 
-def add_parser(subparsers, common) -> argparse.ArgumentParser:
-    """Register ``amb sweep`` (``common`` adds --config, --set and --json)."""
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    """Register ``amb sweep``."""
     p = subparsers.add_parser(
         "sweep", help="outcome probabilities over grid axes and uncertain inputs, on Dask",
         description="Touchdown study: every cell of the grid axes (default beta = -180:165:15 deg) run "
                     "--samples times with the --vary inputs drawn from their distributions.")
-    common(p)
+    add_common(p)
     p.add_argument("--axis", action="append", default=[], metavar="KEY=GRID",
                    help="grid axis over a key or paper symbol: start:stop:step or a list (beta=-180:165:15, "
                         "V=0.1,0.2,0.3); repeatable, the first is the figures' x")
@@ -53,8 +53,6 @@ def cmd_sweep(args) -> int:
     from .engine import run_study
     from .spec import build, parse_grid, parse_mark
 
-    from ..cli import config_overrides, config_path
-
     path = config_path(args)
     tree = dict(read_yaml(path)) if path is not None else {}
     section = tree.pop("study", None)
@@ -69,7 +67,7 @@ def cmd_sweep(args) -> int:
     spec = build(section, axes=axes, vary=args.vary, samples=args.samples, sampler=args.sampler, seed=args.seed)
     marks = [parse_mark(m, spec) for m in args.mark]
     for line in [*base.notes, *spec.notes, *spec.validate(base)]:
-        print(f"amb: warning: {line}", file=sys.stderr)
+        warn(line)
     result = run_study(spec, base, args.out, workers=args.workers, scheduler=args.scheduler, batch=args.batch,
                        resume=args.resume, force=args.force, progress=not args.json, marks=marks)
     totals = {e: sum(c["events"][e]["count"] for c in result.cells) for e in result.cells[0]["events"]}
