@@ -1,0 +1,212 @@
+"""One bag read and analysed: its topics found (``--topics``), its parameters (amb/config, else a given
+or the default configuration, then ``--set``), its samples streamed into a ``TouchdownStream``, and the
+result as a ``BagAnalysis``."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Iterable, Mapping
+
+from .. import interface as I
+from ..bag import BagError, BagReader, stamp_of
+from ..cli_options import default_config
+from ..jsonio import finite
+from ..params import BY_KEY, Config, ParameterError, parse_overrides
+from .stream import TRACE_POINTS, TouchdownStream
+
+TOPIC_KEYS = {"contact": I.CONTACT, "state": I.STATE, "config": I.CONFIG}
+
+def parse_topics(items: Iterable[str] | Mapping[str, str] | None) -> dict[str, str]:
+    """Topic names by key (contact, state, config), defaults from interface.py; ``KEY=NAME`` strings or a
+    mapping override them. Unknown keys raise ParameterError."""
+    topics = dict(TOPIC_KEYS)
+    if items is None:
+        return topics
+    pairs = items.items() if isinstance(items, Mapping) else [s.partition("=")[::2] for s in items]
+    for key, name in pairs:
+        key = key.strip()
+        if key not in TOPIC_KEYS or not name:
+            raise ParameterError(f"--topics {key}={name}: allowed KEY=NAME with KEY one of {', '.join(TOPIC_KEYS)}")
+        topics[key] = name.strip()
+    return topics
+
+
+
+class BagAnalysis:
+    """The analysis of one bag: ``summary()`` in the keys of ``SimResult.summary()``, ``episodes``
+    (start_s, end_s or None if ongoing, peak_force_N), ``phase_lag_over_time`` [(t_s, lag_deg)] per window
+    of sim.window seconds (t_s = the window's end), ``counts`` (messages per bag topic, from the bag's
+    metadata), ``read`` (messages analysed per key), ``non_finite`` (messages skipped per key because a
+    value is NaN or infinite), ``warnings`` (one line each: a bag that was not closed, skipped samples;
+    the summary's ``warnings`` add the flags' lines), the run's ``cfg`` and where it came from."""
+
+    def __init__(self, path: Path, cfg: Config, config_source: str, topics: dict[str, str],
+                 counts: dict[str, int], stream: TouchdownStream, read: dict[str, int],
+                 non_finite: dict[str, int], warnings: list[str]):
+        self.path = path
+        self.non_finite = non_finite
+        self.warnings = warnings
+        self.name = path.stem if path.is_file() else path.name
+        self.cfg = cfg
+        self.config_source = config_source
+        self.topics = topics
+        self.counts = counts
+        self.read = read
+        self.stream = stream
+        self._summary = stream.summary()
+        self._summary["warnings"] = warnings + self._summary["warnings"]
+
+    def summary(self) -> dict:
+        return {**self._summary, "warnings": list(self._summary["warnings"])}
+
+    @property
+    def episodes(self) -> list[dict]:
+        return list(self.stream.episodes)
+
+    @property
+    def phase_lag_over_time(self) -> list[tuple[float, float]]:
+        return list(self.stream.lag_over_time)
+
+    def trace(self):
+        return self.stream.trace()
+
+    def race_trace(self):
+        return self.stream.race_trace()
+
+    def as_dict(self) -> dict:
+        return {
+            "bag": str(self.path),
+            "summary": finite(self.summary()),
+            "episodes": self.episodes,
+            "phase_lag_over_time": [{"t_s": t, "lag_deg": lag} for t, lag in self.phase_lag_over_time],
+            "counts": self.counts,
+            "non_finite_samples": self.non_finite,
+            "topics": self.topics,
+            "config_source": self.config_source,
+            "trace_stride_ticks": self.stream.stride,
+        }
+
+    def plot(self, path: str | Path | None = None, title: str = ""):
+        """Figure 2/3 panels from the trace; saved to ``path`` (PNG) if given, else returned."""
+        from ..plots import save, touchdown_figure
+
+        c = self.cfg
+        t, x, y, f = self.trace()
+        fig = touchdown_figure(t, x, y, f, omega=c["Omega"], phi=c["phi"], eccentricity=c["e"], c_r=c["c_r"],
+                               c_m=c["c_m"], window=c["sim.window"], title=title or self.name,
+                               stator_time=self._summary["stator_contact_time_s"])
+        if path is None:
+            return fig
+        save(fig, path)
+        return None
+
+
+def _bag_config(bag: BagReader, topic: str | None) -> Config | None:
+    if topic is None:
+        return None
+    for m in bag.messages([topic]):
+        try:
+            values = json.loads(m.msg.data)
+            if not isinstance(values, dict):
+                raise ValueError("not a JSON object")
+            return Config({k: v for k, v in values.items() if k in BY_KEY})
+        except (ValueError, ParameterError) as exc:
+            raise BagError(f"bag {str(bag.path)!r}: {topic} is not a valid configuration: "
+                           f"{' '.join(str(exc).split())}") from None
+    return None
+
+
+def analyze_bag(path: str | Path, cfg: Config | None = None, topics: Mapping[str, str] | Iterable[str] | None = None,
+                progress: bool = False, overrides: Iterable[str] = (), trace_points: int = TRACE_POINTS) -> BagAnalysis:
+    """Analyse one bag, streaming.
+
+    The run's parameters come from the bag's amb/config; a bag without it (a foreign recording) uses
+    ``cfg`` (default config/case_study.yaml). ``overrides`` (``key=value``, as --set) apply on top of
+    either, e.g. ``sim.window=0.05`` for another end window. ``topics`` maps contact/state/config to the
+    bag's topic names (KEY=NAME strings or a mapping); a name matches exactly, with or without the leading
+    "/", or as the only topic ending in "/NAME" (a namespaced recording). Messages with a NaN or
+    infinite value (contact force or share, a state position) are skipped and counted, with a warning.
+    A bag without metadata.yaml is read as far as it is recoverable, with a warning.
+    """
+    from tqdm import tqdm
+
+    path = Path(path)
+    names = parse_topics(topics)
+    overrides = list(overrides)
+    with BagReader(path) as bag:
+        found = {key: bag.find(name) for key, name in names.items()}
+        for key in ("contact", "state"):
+            if found[key] is None:
+                raise BagError(f"bag {str(path)!r} has no {names[key]} topic (topics: "
+                               f"{', '.join(sorted(bag.topics)) or 'none'}); name it with --topics {key}=NAME")
+        contact_topic, state_topic = str(found["contact"]), str(found["state"])
+        want = {contact_topic: "geometry_msgs/msg/Vector3Stamped", state_topic: "sensor_msgs/msg/JointState"}
+        for topic, msgtype in want.items():
+            if bag.topics[topic].msgtype != msgtype:
+                raise BagError(f"bag {str(path)!r}: {topic} is {bag.topics[topic].msgtype}, expected {msgtype}")
+        bag_cfg = _bag_config(bag, found["config"])
+        source = "bag" if bag_cfg is not None else "argument" if cfg is not None else "default"
+        run_cfg: Config = (bag_cfg if bag_cfg is not None else cfg if cfg is not None
+                           else Config.load(default_config()))
+        if overrides:
+            run_cfg = run_cfg.with_values(parse_overrides(overrides))
+        rate = run_cfg["sim.rate_hz"]
+        stream = TouchdownStream(run_cfg, trace_points)
+        total = bag.topics[contact_topic].msgcount + bag.topics[state_topic].msgcount
+        bar = tqdm(total=total, unit="msg", desc=path.name, disable=not progress, leave=False, mininterval=0.5)
+        idx = None
+        n = 0
+        skipped = {"contact": 0, "state": 0}
+        isfinite = math.isfinite
+        try:
+            for topic, _, msg in bag.messages([contact_topic, state_topic]):
+                k = I.tick_of(stamp_of(msg), rate)
+                if topic == contact_topic:
+                    v = msg.vector
+                    if isfinite(v.x) and isfinite(v.y) and isfinite(v.z):
+                        stream.contact(k, v.x, v.y, v.z)
+                    else:
+                        skipped["contact"] += 1
+                else:
+                    if idx is None:
+                        idx = _joint_index(msg.name, path, topic)
+                    p = msg.position
+                    x_r, y_r, x_b, y_b = p[idx[0]], p[idx[1]], p[idx[2]], p[idx[3]]
+                    race = math.nan if idx[4] is None else msg.velocity[idx[4]]
+                    if isfinite(x_r) and isfinite(y_r) and isfinite(x_b) and isfinite(y_b):
+                        stream.state(k, x_r, y_r, x_b, y_b, race)
+                    else:
+                        skipped["state"] += 1
+                n += 1
+                if n & 4095 == 0:
+                    bar.update(4096)
+        finally:
+            bar.update(n - bar.n)
+            bar.close()
+        stream.finish()
+        for key, topic, got in (("contact", contact_topic, stream.n_contact), ("state", state_topic, stream.n_state)):
+            if got == 0:
+                bad = f" with finite values ({skipped[key]} non-finite)" if skipped[key] else ""
+                raise BagError(f"bag {str(path)!r} has no messages on {topic}{bad}")
+        counts = {t: info.msgcount for t, info in bag.topics.items()}
+        warnings = [bag.warning] if bag.warning else []
+    if skipped["contact"] or skipped["state"]:
+        warnings.append(f"bag {str(path)!r}: skipped {skipped['contact'] + skipped['state']} messages with NaN or "
+                        f"infinite values ({skipped['contact']} on {contact_topic}, {skipped['state']} on "
+                        f"{state_topic}); analysed the finite ones")
+    read = {"contact": stream.n_contact, "state": stream.n_state}
+    return BagAnalysis(path, run_cfg, source, {k: v for k, v in found.items() if v}, counts, stream, read, skipped,
+                       warnings)
+
+
+def _joint_index(names, path: Path, topic: str) -> tuple[int, int, int, int, int | None]:
+    """Indices of the body joints (interface.BODY_JOINTS) and of race_spin (None: a bag without it)."""
+    names = list(names)
+    try:
+        body = tuple(names.index(j) for j in I.BODY_JOINTS)
+    except ValueError:
+        raise BagError(f"bag {str(path)!r}: {topic} joints {names} lack one of {list(I.BODY_JOINTS)}") from None
+    race = names.index("race_spin") if "race_spin" in names else None
+    return (*body, race)

@@ -1,0 +1,63 @@
+"""``amb analyze BAG [BAG ...]``: the analysis from the command line, a table or JSON on stdout."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from ..bag import BagError
+from ..cli_options import config_path, warn
+from ..params import Config, ParameterError
+from .bag_analysis import TOPIC_KEYS
+from .report import analyze
+
+def cmd_analyze(args) -> int:
+    try:
+        fallback = Config.load(config_path(args))
+        result = analyze(args.bags, args.out, cfg=fallback, topics=args.topics or None,
+                         progress=sys.stderr.isatty() and not args.json, overrides=args.set or ())
+    except (BagError, ParameterError) as exc:
+        print(f"amb: error: {exc}", file=sys.stderr)
+        return 2
+    for d in result["bags"].values():
+        for line in d["summary"]["warnings"]:
+            warn(line)
+    if args.json:
+        print(json.dumps(result))
+        return 0
+    rows = [(name, d["summary"]) for name, d in result["bags"].items()]
+    head = ("bag", "outcome", "peak kN", "steady kN", "episodes", "lag deg", "radius mm", "stator ms", "ticks")
+    table = [head] + [(n, s["outcome"], _num(s["peak_contact_force_N"], 1e-3), _num(s["steady_contact_force_N"], 1e-3),
+                       str(s["contact_episodes"]), _num(s["phase_lag_deg"]), _num(s["orbit_radius_m"], 1e3),
+                       _num(s["stator_contact_time_s"], 1e3) if s["stator_contact"] else "never",
+                       str(s["ticks"])) for n, s in rows]
+    widths = [max(len(r[i]) for r in table) for i in range(len(head))]
+    for r in table:
+        print("  ".join(c.ljust(w) for c, w in zip(r, widths)).rstrip())
+    print(f"wrote {Path(args.out) / 'report.md'} and {len(result['figures']) + len(rows)} figures")
+    return 0
+
+
+def _num(v, scale: float = 1.0) -> str:
+    return "n/a" if v is None else f"{v * scale:.4g}"
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    """Register ``amb analyze BAG [BAG ...] [--out DIR] [--json] [--topics KEY=NAME ...] [--config F]
+    [--set k=v ...]`` on an argparse subparsers object; returns the subparser (func = cmd_analyze)."""
+    p = subparsers.add_parser("analyze", help="analyse recorded bags: summaries, figures 2-5, report.md",
+                              description="Analyse rosbag2 recordings of touchdown experiments (streaming).")
+    p.add_argument("bags", nargs="+", type=Path, metavar="BAG", help="rosbag2 bag directory (or .mcap/.db3 file)")
+    p.add_argument("--out", type=Path, default=Path("out/analysis"), help="output directory (default out/analysis)")
+    p.add_argument("--json", action="store_true", help="print the combined JSON instead of a table")
+    p.add_argument("--topics", nargs="+", action="extend", metavar="KEY=NAME",
+                   help=f"topic names for {', '.join(TOPIC_KEYS)} (defaults {', '.join(TOPIC_KEYS.values())}); "
+                        "repeatable")
+    p.add_argument("--config", type=Path,
+                   help="parameters for bags without amb/config (default config/case_study.yaml)")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="override a parameter (also over a bag's amb/config, e.g. sim.window); repeatable")
+    p.set_defaults(func=cmd_analyze)
+    return p

@@ -1,0 +1,257 @@
+"""One bag's analysis as a stream: ``TouchdownStream`` is fed the contact and state samples in time order.
+
+A bag is read once, streaming, in memory that does not grow with its length: running peak and maximum,
+contact episodes from the per-tick contact share, a ring buffer of the last ``sim.window`` seconds for
+the end-window quantities, the phase lag of the synchronous vector per window of ``sim.window`` seconds,
+and a trace for the figures of at most ``TRACE_POINTS`` buckets (the bucket doubles when full).
+
+What is read: amb/contact (one message per tick: f_c, peak force over the tick, share of the tick in
+contact), amb/state (true rotor and bearing positions, possibly every Nth tick) and amb/config (the
+plant's parameters as JSON). Times come from the header stamps: tick k = ``interface.tick_of(stamp)``.
+
+Relation to ``SimResult.summary()`` for the same run, recorded at every tick:
+- peak_contact_force_N, steady_contact_force_N, outcome, phase_lag_deg, orbit_radius_m,
+  sync_amplitude_m, max_displacement_m, ticks, sim_time_s: the same numbers (the same samples and
+  the same formulas; differences are floating-point summation order only).
+- contact_episodes: counted at tick resolution from the contact share (an episode starts at a tick with
+  share > 0 after one with share 0 and ends at the next tick with share 0). The kernel detects contact
+  at substep starts and interpolates onset and end between them, so two kernel episodes separated by
+  less than a whole free tick are one episode here: the count is at most the kernel's (equal for the
+  case study), and every kernel episode lies inside one of these, its onset at most one substep before.
+  start_s is the start of the first tick in contact, end_s the end of the last one (None if ongoing).
+- in_contact_at_end: the last tick is in contact for all of it, or contact began during it.
+- friction_energy_J: null (the bag has the contact force, not the slip speed it did its work at).
+- stator_contact, stator_contact_time_s: the first amb/state sample at c_m or beyond, its time interpolated
+  from the sample before as results.stator_crossing does on the record (the same number when amb/state has
+  every tick; between the samples kept otherwise).
+- wall_time_s and realtime_factor: a bag holds logical time only, so both are NaN (null in JSON).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..events import classify
+from ..frames import phase_lag_deg, synchronous_vector
+from ..params import Config
+from ..results import crossing_time, race_spinup, validity_flags
+
+TRACE_POINTS = 20000  # bound on the figure trace (buckets)
+MAX_EPISODES = 100000  # episodes kept in the list (all are counted)
+
+
+class TouchdownStream:
+    """The streaming state of one bag's analysis; feed ``contact()`` and ``state()`` in time order."""
+
+    def __init__(self, cfg: Config, trace_points: int = TRACE_POINTS):
+        self.cfg = cfg
+        self.rate = float(cfg["sim.rate_hz"])
+        self.dt = 1.0 / self.rate  # as the kernel: t_k = k * dt
+        self.omega, self.phi = float(cfg["Omega"]), float(cfg["phi"])
+        self.window = float(cfg["sim.window"])
+        ring = int(math.ceil(self.window * self.rate)) + 4
+        self.c_k = np.full(ring, -1, dtype=np.int64)
+        self.c_f = np.zeros(ring)
+        self.c_share = np.zeros(ring)
+        self.s_k = np.full(ring, -1, dtype=np.int64)
+        self.s_pos = np.zeros((ring, 4))
+        self.n_contact = self.n_state = 0
+        self.peak = -math.inf
+        self.max_disp = -math.inf
+        self.c_m = float(cfg["c_m"])
+        self.stator_t = math.nan  # first time [s] the rotor reached c_m
+        self.first_k: int | None = None
+        self.last_k = -1
+        # episodes
+        self.in_ep, self.ep_start, self.ep_peak = False, 0, 0.0
+        self.episodes: list[dict] = []
+        self.episode_count = 0
+        self.prev_share = 0.0
+        self.last_share = 0.0
+        # phase lag per window of W ticks
+        self.win_ticks = max(1, int(round(self.window * self.rate)))
+        self.win_index: int | None = None
+        self.win_u = self.win_v = 0.0
+        self.win_n = 0
+        self.lag_over_time: list[tuple[float, float]] = []
+        # trace: bucket i covers ticks first_k + i * stride ... + stride - 1
+        self.trace_points = int(trace_points) - int(trace_points) % 2
+        self.stride = 1
+        self.tr_f = np.full(self.trace_points, np.nan)
+        self.tr_txy = np.full((self.trace_points, 4), np.nan)   # t, x_r, y_r, race speed
+        # rolling model: the race's last speed and first time at 90 % of the rolling speed
+        self.rolling = cfg["bearing.model"] == "rolling"
+        self.race_w = math.nan
+        self.race_t90 = math.nan
+        self._race_prev = (math.nan, math.nan)   # time [s] and race speed of the previous state sample
+
+    # ------------------------------------------------------------------ feeding
+    def _bucket(self, k: int) -> int:
+        if self.first_k is None:
+            self.first_k = k
+        i = max(0, k - self.first_k) // self.stride
+        while i >= self.trace_points:
+            self._halve()
+            i = max(0, k - self.first_k) // self.stride
+        return i
+
+    def _halve(self) -> None:
+        h = self.trace_points // 2
+        f = np.fmax(self.tr_f[0::2], self.tr_f[1::2])
+        a, b = self.tr_txy[0::2], self.tr_txy[1::2]
+        txy = np.where(np.isnan(a[:, :1]), b, a)
+        self.tr_f[:h], self.tr_f[h:] = f, np.nan
+        self.tr_txy[:h], self.tr_txy[h:] = txy, np.nan
+        self.stride *= 2
+
+    def contact(self, k: int, f_c: float, f_peak: float, share: float) -> None:
+        j = self.n_contact % len(self.c_k)
+        self.c_k[j], self.c_f[j], self.c_share[j] = k, f_c, share
+        self.n_contact += 1
+        if f_peak > self.peak:
+            self.peak = f_peak
+        if k > self.last_k:
+            self.last_k = k
+        if share > 0.0:
+            if not self.in_ep:
+                self.in_ep, self.ep_start, self.ep_peak = True, k, f_peak
+            elif f_peak > self.ep_peak:
+                self.ep_peak = f_peak
+        elif self.in_ep:
+            self._close_episode(k * self.dt)
+        self.prev_share, self.last_share = self.last_share, share
+        i = self._bucket(k)
+        if not f_c <= self.tr_f[i]:  # nan (empty) or larger
+            self.tr_f[i] = f_c
+
+    def _close_episode(self, end_s: float | None) -> None:
+        self.in_ep = False
+        self.episode_count += 1
+        if len(self.episodes) < MAX_EPISODES:
+            self.episodes.append({"start_s": self.ep_start * self.dt, "end_s": end_s, "peak_force_N": self.ep_peak})
+
+    def state(self, k: int, x_r: float, y_r: float, x_b: float, y_b: float, race: float = math.nan) -> None:
+        """A state sample of tick k: positions [m] and the race speed [rad/s] (nan if the bag has none)."""
+        if self.rolling and math.isnan(self.race_t90) and not math.isnan(race):
+            self.race_t90 = race_spinup(self.cfg, np.array([k * self.dt]), np.array([race]), *self._race_prev)
+        self.race_w = race
+        self._race_prev = (k * self.dt, race)
+        j = self.n_state % len(self.s_k)
+        self.s_k[j] = k
+        self.s_pos[j] = (x_r, y_r, x_b, y_b)
+        self.n_state += 1
+        r = math.hypot(x_r, y_r)
+        if r > self.max_disp:
+            self.max_disp = r
+            if r >= self.c_m and self.stator_t != self.stator_t:  # the first sample at the stator (nan: none yet)
+                self._stator(k, r)
+        if k > self.last_k:
+            self.last_k = k
+        t = k * self.dt
+        w = k // self.win_ticks
+        if w != self.win_index:
+            self._emit_window()
+            self.win_index, self.win_u, self.win_v, self.win_n = w, 0.0, 0.0, 0
+        c, s = math.cos(self.omega * t), math.sin(self.omega * t)
+        self.win_u += c * x_r + s * y_r
+        self.win_v += -s * x_r + c * y_r
+        self.win_n += 1
+        i = self._bucket(k)
+        if math.isnan(self.tr_txy[i, 0]):
+            self.tr_txy[i] = (t, x_r, y_r, race)
+
+    def _stator(self, k: int, r: float) -> None:
+        """The rotor reached c_m at the state sample of tick k (just stored): the crossing time from the one before."""
+        t0 = r0 = math.nan
+        if self.n_state >= 2:
+            j = (self.n_state - 2) % len(self.s_k)
+            t0, r0 = self.s_k[j] * self.dt, math.hypot(self.s_pos[j, 0], self.s_pos[j, 1])
+        self.stator_t = crossing_time(t0, r0, k * self.dt, r, self.c_m)
+
+    def _emit_window(self, final: bool = False) -> None:
+        if self.win_index is None or self.win_n == 0:
+            return
+        end_k = (self.win_index + 1) * self.win_ticks
+        if final and self.last_k + 1 < end_k:  # a partial last window: kept if it spans half a window
+            if self.last_k + 1 - self.win_index * self.win_ticks < self.win_ticks / 2:
+                return
+            end_k = self.last_k + 1
+        angle = math.atan2(self.win_v / self.win_n, self.win_u / self.win_n)
+        self.lag_over_time.append((end_k * self.dt, phase_lag_deg(self.phi, angle, self.omega)))
+
+    # ------------------------------------------------------------------ results
+    def finish(self) -> None:
+        self._emit_window(final=True)
+        self.win_index = None
+        if self.in_ep:
+            self._close_episode(None)
+            self.in_ep = True  # still in contact: the episode is ongoing
+
+    def _ring(self, keys: np.ndarray, *cols: np.ndarray):
+        """The ring's rows in the end window (t >= t_last - window + dt / 2, as SimResult.end_window)."""
+        valid = keys >= 0
+        order = np.argsort(keys[valid], kind="stable")
+        k = keys[valid][order]
+        t = k * self.dt
+        m = t >= self.last_k * self.dt - self.window + 0.5 / self.rate
+        return (t[m],) + tuple(c[valid][order][m] for c in cols)
+
+    def race_trace(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(t [s], race speed [rad/s], f_c [N]) per bucket whose first state sample carried a race speed;
+        f_c as in ``trace`` (nan where the bucket has no contact message)."""
+        n = 0 if self.first_k is None else (self.last_k - self.first_k) // self.stride + 1
+        tw, f = self.tr_txy[:n], self.tr_f[:n]
+        ok = ~np.isnan(tw[:, 0]) & ~np.isnan(tw[:, 3])
+        return tw[ok, 0], tw[ok, 3], f[ok]
+
+    def trace(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(t [s], x_r [m], y_r [m], f_c [N]) per bucket that has both a state sample and a contact force;
+        f_c is the largest over the bucket, t, x_r, y_r the bucket's first state sample."""
+        n = 0 if self.first_k is None else (self.last_k - self.first_k) // self.stride + 1
+        txy, f = self.tr_txy[:n], self.tr_f[:n]
+        ok = ~np.isnan(txy[:, 0]) & ~np.isnan(f)
+        return txy[ok, 0], txy[ok, 1], txy[ok, 2], f[ok]
+
+    def summary(self) -> dict:
+        nan = math.nan
+        tc, fc, share = self._ring(self.c_k, self.c_f, self.c_share)
+        ts, pos = self._ring(self.s_k, self.s_pos)
+        if len(ts):
+            sv = synchronous_vector(ts, pos[:, 0], pos[:, 1], self.omega, self.phi)
+            lag, amp = sv.phase_lag_deg, sv.amplitude
+            radius = float(np.mean(np.hypot(pos[:, 0], pos[:, 1])))
+            dt_state = float((ts[-1] - ts[0]) / (len(ts) - 1)) if len(ts) > 1 else self.dt
+            outcome = classify(share, pos[:, 0] - pos[:, 2], pos[:, 1] - pos[:, 3], dt_state, self.omega)
+        else:
+            lag = amp = radius = nan
+            outcome = classify(share, np.zeros(1), np.zeros(1), self.dt, self.omega) if len(share) else "free"
+        last, prev = self.last_share, self.prev_share
+        return {
+            "peak_contact_force_N": float(self.peak) if self.n_contact else nan,
+            "steady_contact_force_N": float(np.mean(fc)) if len(fc) else nan,
+            "contact_episodes": self.episode_count,
+            "in_contact_at_end": bool(last >= 1.0 or (last > 0.0 and prev == 0.0)),
+            "outcome": outcome,
+            "phase_lag_deg": lag,
+            "orbit_radius_m": radius,
+            "sync_amplitude_m": amp,
+            "max_displacement_m": float(self.max_disp) if self.n_state else nan,
+            "ticks": self.n_contact,
+            "sim_time_s": self.n_contact / self.rate,
+            "wall_time_s": nan,
+            "realtime_factor": nan,
+            "friction_energy_J": nan,     # a bag has the normal force but not the slip speed
+            **({"race_speed_end_rad_s": self.race_w, "race_spinup_time_s": self.race_t90} if self.rolling else {}),
+            **self.flags(),
+        }
+
+    def flags(self) -> dict:
+        """``amb sim``'s flags from the run-wide peak force and displacement, with a warning line each;
+        a bag records neither how the run ended nor a divergence time (``end``, ``diverged_at_s`` None)."""
+        # no state or contact messages: no displacement or force to flag
+        flags, warnings = validity_flags(self.cfg, self.peak if self.n_contact else 0.0,
+                                         self.max_disp if self.n_state else 0.0, self.stator_t)
+        return {"diverged_at_s": None, **flags, "warnings": warnings, "end": None,
+                "controller_law": self.cfg["controller.law"]}
