@@ -5,10 +5,8 @@ A law object has ``step(x, y, angle) -> (V_cx, V_cy)`` [V] once per sample, ``re
 amb_plant.simulate). The ROS controller node, ``amb sim`` and the plant's internal mode all build the law
 through ``build``; a new law is a new module plus one line in ``LAWS``.
 
-``compiled(cfg)`` says when the numba PID inside amb_plant's kernel computes exactly what the law does
-(the PID with harmonic compensation off, reading an ideal sensor: the kernel's PID reads the true
-displacement): then the headless loops use it; otherwise they call the law interpreted, once per tick, on
-the sensor's reading (amb_plant.sensor).
+When the PID compiled into amb_plant's kernel computes exactly what the configured law does, the headless
+loops use it instead (amb_plant.simulator.compiled_pid).
 """
 
 from __future__ import annotations
@@ -31,10 +29,3 @@ def build(cfg):
         factory = getattr(factory, part)
     return factory(cfg)
 
-
-def compiled(cfg) -> bool:
-    """True when amb_plant's compiled PID equals the configured law bit for bit: the PID without harmonic
-    compensation, and an ideal sensor (amb_plant.sensor.SensorModel.ideal)."""
-    from amb_plant.sensor import SensorModel
-
-    return cfg["controller.law"] == "pid" and not cfg["controller.harmonic"] and SensorModel.from_config(cfg).ideal

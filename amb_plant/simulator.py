@@ -2,7 +2,7 @@
 
 The controller reads the displacement through the sensor model (amb_plant.sensor, sensor.* keys); the
 record and the summary hold the true state. The in-kernel PID reads the true displacement, so it runs only
-with an ideal sensor (amb_controller.laws.compiled); otherwise the law runs interpreted per tick.
+with an ideal sensor (``compiled_pid``); otherwise the law runs interpreted per tick.
 
 Records: up to RECORD_CAP ticks every tick is kept (14 float64 columns, 470 MB at the cap, 419 s at
 10 kHz); a longer run keeps an exact summary through results.RunningRecord (run-wide peak force and
@@ -68,7 +68,7 @@ def simulate(cfg: Config, controller: Controller | None = None, *, progress: boo
     """Run ``sim.duration`` seconds from eq 8's initial conditions, applying the configured shock.
 
     With ``controller=None`` the configured law runs (``controller.law``, amb_controller.laws): inside
-    the compiled loop when laws.compiled(cfg) (the PID without harmonic compensation, ideal sensor),
+    the compiled loop when compiled_pid(cfg) (the PID without harmonic compensation, ideal sensor),
     otherwise interpreted once per tick. Otherwise ``controller(sample) -> (v_cx, v_cy)`` is called every
     tick. An interpreted law or ``controller`` gets the sample with x, y as the sensor model reads them
     (one SensorModel.read per tick, from the seed's first draw). Either way the command answering sample
@@ -108,13 +108,19 @@ def simulate(cfg: Config, controller: Controller | None = None, *, progress: boo
                      running=keep.running, friction_energy=plant.friction_energy)
 
 
+def compiled_pid(cfg: Config) -> bool:
+    """True when the kernel's compiled PID equals the configured law bit for bit: the PID without harmonic
+    compensation, reading an ideal sensor (the compiled PID reads the true displacement)."""
+    return cfg["controller.law"] == "pid" and not cfg["controller.harmonic"] and SensorModel.from_config(cfg).ideal
+
+
 def law_loop(plant: Plant, kick_tick: int, kick: tuple[float, float],
              controller: Controller | None = None) -> "CompiledLoop | InterpretedLoop":
     """The closed loop of ``simulate`` (and of the plant node's internal mode): the compiled PID when
-    ``controller`` is None and laws.compiled(cfg), else ``controller`` (default the configured law) on
+    ``controller`` is None and compiled_pid(cfg), else ``controller`` (default the configured law) on
     the sensor model's reading. ``run(k0, rows)`` advances len(rows) ticks (fewer if it diverged)."""
     cfg = plant.cfg
-    if controller is None and not laws.compiled(cfg):
+    if controller is None and not compiled_pid(cfg):
         controller = laws.build(cfg)
     if controller is None:
         return CompiledLoop(plant, kick_tick, kick)

@@ -10,6 +10,7 @@ from amb_controller import laws
 from amb_plant import Config, ParameterError, simulate
 from amb_plant.cli import cmd_params
 from amb_plant.sensor import SensorModel
+from amb_plant.simulator import compiled_pid
 
 QUIET = {"rotor.eccentricity": 0.0, "initial.x_r": 0.0, "initial.speed": 0.0}   # levitated at rest
 SHORT = {"sim.duration": 0.05, "sim.window": 0.01}
@@ -122,7 +123,7 @@ def test_headless_pid_regulates_what_it_reads_so_the_true_x_settles_at_minus_the
     it would be -K_p k_v / (K_p k_v - k_s) 5 um = -10 um), y stays at 0."""
     offset = 5e-6
     cfg = Config({**QUIET, "sensor.offset_x": offset, "sim.duration": 0.6, "sim.window": 0.05})
-    assert not laws.compiled(cfg)
+    assert not compiled_pid(cfg)
     r = simulate(cfg)
     w = r.end_window()
     assert r["x_r"][w].mean() == pytest.approx(-offset, rel=0.05)
@@ -154,7 +155,7 @@ def test_a_noisy_headless_run_repeats_with_its_seed():
 
 def test_an_ideal_sensor_keeps_the_compiled_pid_bit_for_bit():
     cfg = Config({**SHORT, "sensor.seed": 123})   # a seed alone adds nothing
-    assert laws.compiled(cfg)
+    assert compiled_pid(cfg)
     compiled = simulate(cfg)
     interpreted = simulate(cfg, controller=laws.build(cfg))   # the law per tick, forced by passing it
     assert np.array_equal(compiled.rec, interpreted.rec)

@@ -27,8 +27,6 @@ from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackRet
 from rclpy.serialization import serialize_message
 from std_msgs.msg import String
 
-from amb_controller import laws
-
 from .. import interface as I
 from ..bag import bag_topic
 from ..cdr import CdrError, decode_vector3_stamped
@@ -36,7 +34,7 @@ from ..health import health
 from ..jsonio import dumps
 from ..plant_run import PlantRun
 from ..runners import Settings, build
-from ..simulator import controller_label
+from ..simulator import compiled_pid, controller_label
 from ..timing import Thresholds, assess
 from .parameters import NodeParameters
 from .plant_params import OWN, REALTIME_DECIMATION
@@ -201,7 +199,7 @@ class PlantNode(LifecycleNode):
         if self.mode != "internal" or self.run_ is None or not any(n.startswith("controller.") for n in names):
             return
         new, old = self.params.config, self.run_.cfg
-        if laws.compiled(new) != laws.compiled(old) or new["controller.law"] != old["controller.law"]:
+        if compiled_pid(new) != compiled_pid(old) or new["controller.law"] != old["controller.law"]:
             self.get_logger().info("controller law or harmonic switch changed: takes effect on ~/reset")
             return
         self.runner.retune(new)
