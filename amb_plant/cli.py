@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 from .analysis import add_parser as add_analyze_parser
-from .bag_repair import add_parser as add_bag_parser
+from .bag.reindex import add_parser as add_bag_parser
 from .bag import BagError
 from .cli_options import add_common, config_overrides, config_path, warn
 from .exitcodes import CONTROLLER_LOST, FAILED, INTERRUPTED, OK

@@ -206,7 +206,7 @@ def test_a_failed_write_is_one_line_and_close_keeps_what_was_written(tmp_path, m
 def test_sqlite3_bags_are_committed_while_written(tmp_path, monkeypatch):
     import sqlite3
 
-    monkeypatch.setattr("amb_plant.bag.SQLITE_COMMIT_PERIOD", 0.0)  # commit after every write
+    monkeypatch.setattr("amb_plant.bag.writer.SQLITE_COMMIT_PERIOD", 0.0)  # commit after every write
     path = tmp_path / "bag"
     bag = BagWriter(path, storage="sqlite3")
     for k in range(10):

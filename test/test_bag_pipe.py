@@ -1,4 +1,4 @@
-"""A bag written by a child process (amb_plant.bag_pipe): what is handed over is what the bag holds."""
+"""A bag written by a child process (amb_plant.bag.pipe): what is handed over is what the bag holds."""
 
 import os
 import signal
@@ -10,8 +10,8 @@ import pytest
 import yaml
 
 from amb_plant.bag import TYPESTORE, BagError, BagWriter, joint_state, read_bag, vector3_stamped
-from amb_plant import bag_pipe
-from amb_plant.bag_pipe import BagPipe
+from amb_plant.bag import pipe as bag_pipe
+from amb_plant.bag.pipe import BagPipe
 
 TOPICS = {"/amb/sensor": "sensor_msgs/msg/JointState", "/amb/contact": "geometry_msgs/msg/Vector3Stamped",
           "/amb/config": "std_msgs/msg/String"}
@@ -105,8 +105,8 @@ def test_a_parent_killed_with_sigkill_leaves_a_closed_bag_of_all_it_flushed(tmp_
     path, n = tmp_path / "bag", 5000
     script = f"""
 import os, signal
-from amb_plant import bag_pipe
-from amb_plant.bag_pipe import BagPipe
+from amb_plant.bag import pipe as bag_pipe
+from amb_plant.bag.pipe import BagPipe
 from test_bag_pipe import TOPICS, _messages
 pipe = BagPipe({str(path)!r}, topics=TOPICS)
 for topic, t, data in _messages({n}):

@@ -1,7 +1,7 @@
 """The plant's bag: every message it publishes or receives, under the interface's names (/amb/sensor,
 ...) whatever the node's namespace, stamped with logical time, one bag per run.
 
-The bytes go to a writer process (amb_plant.bag_pipe), so storage never stalls the loop. When the
+The bytes go to a writer process (amb_plant.bag.pipe), so storage never stalls the loop. When the
 writer falls behind, its backlog is buffered in the plant's memory up to ``MAX_BACKLOG`` bytes;
 beyond that, lockstep waits for the writer (it has no deadline: nothing is lost) and realtime drops
 new messages, counting them (``bag_dropped_messages`` in the summary, a WARN on /diagnostics and a
@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from .. import interface as I
 from ..bag import BagError, bag_topic
-from ..bag_pipe import BagPipe
+from ..bag.pipe import BagPipe
 
 RECORDED = (I.SENSOR, I.COMMAND, I.CONTACT, I.STATE, I.FLASH, I.CONFIG, I.CLOCK, I.SYNCHRONOUS, I.HARMONIC,
             I.DIAGNOSTICS)

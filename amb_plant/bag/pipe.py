@@ -1,6 +1,6 @@
 """A rosbag2 bag written by a child process, so that a real-time loop only copies bytes (no ROS).
 
-``BagPipe`` starts ``python -m amb_plant.bag_pipe`` (subprocess, not fork: the parent has DDS threads),
+``BagPipe`` starts ``python -m amb_plant.bag.pipe`` (subprocess, not fork: the parent has DDS threads),
 which opens a ``BagWriter`` and declares the topics before the constructor returns, so a refused bag
 ("exists already: not overwriting it without --force") is a ``BagError`` in the parent at once, with
 ``BagWriter``'s message. The parent appends frames (``FRAME`` header, then the CDR bytes) to an in-memory
@@ -12,7 +12,7 @@ Costs in the parent (measured on the development machine, 2 shared cores, 200-by
 tick's few hundred bytes, at most ``MAX_FLUSH`` bytes (a few us) per call after a backlog; ``check()``
 about 1 us. The child polls an empty pipe (``_IDLE_SLEEP``) rather than waiting in read(): waking a
 waiting reader made each flush cost about 15 us. The child writes 150-230 k such messages/s (30-40 MB/s)
-to MCAP or sqlite3 and takes about 0.5 s to start (imports, half of it numba through amb_plant.bag).
+to MCAP or sqlite3 and takes about 0.3 s to start (imports, most of it rosbags and its typestores).
 
 The child ignores SIGINT, SIGTERM and SIGHUP and runs in its own process group: Ctrl-C in a terminal
 reaches the parent only, which decides. It finishes when its input ends, whichever way the parent ends:
@@ -39,7 +39,8 @@ import time
 from pathlib import Path
 from typing import IO, Literal, Mapping
 
-from .bag import BagError, BagWriter, _one_line
+from .format import BagError, one_line
+from .writer import BagWriter
 
 # one frame: data length [bytes], topic index (order of the topics given), receive time [ns]; then the data
 FRAME = struct.Struct("<IHq")
@@ -83,7 +84,7 @@ class BagPipe:
         self._failure: BagError | None = None
         spec = {"path": os.fspath(self.path), "storage": storage, "force": bool(force), "topics": list(topics.items())}
         try:  # own process group: a terminal's Ctrl-C reaches the parent only, also while the child starts
-            self._proc = subprocess.Popen([sys.executable, "-m", "amb_plant.bag_pipe", json.dumps(spec)],
+            self._proc = subprocess.Popen([sys.executable, "-m", "amb_plant.bag.pipe", json.dumps(spec)],
                                           stdin=subprocess.PIPE, stdout=subprocess.PIPE, bufsize=0, process_group=0)
         except OSError as exc:
             raise BagError(f"{where}: cannot start the writer process: {exc.strerror or exc}") from None
@@ -251,7 +252,7 @@ class BagPipe:
 
 
 # ---------------------------------------------------------------------------------------------------
-# the child: python -m amb_plant.bag_pipe '{"path": ..., "storage": ..., "force": ..., "topics": [[name, type]]}'
+# the child: python -m amb_plant.bag.pipe '{"path": ..., "storage": ..., "force": ..., "topics": [[name, type]]}'
 
 
 def _report(status: IO[bytes], line: str) -> None:
@@ -260,7 +261,7 @@ def _report(status: IO[bytes], line: str) -> None:
         status.write(line.encode() + b"\n")
         status.flush()
     except OSError:
-        print(f"amb_plant.bag_pipe: {line}", file=sys.stderr, flush=True)
+        print(f"amb_plant.bag.pipe: {line}", file=sys.stderr, flush=True)
 
 
 def _copy(bag: BagWriter, names: list[str]) -> bytes:
@@ -308,11 +309,11 @@ def _child(spec_json: str) -> int:
         _report(status, READY.decode().strip())
         pending = _copy(bag, [name for name, _ in spec["topics"]])
         if pending:  # the parent died within a write
-            print(f"amb_plant.bag_pipe: {where}: the input ended in a frame ({len(pending)} bytes), not recorded",
+            print(f"amb_plant.bag.pipe: {where}: the input ended in a frame ({len(pending)} bytes), not recorded",
                   file=sys.stderr, flush=True)
         bag.close()
     except Exception as exc:  # BagError, or a message that is not the CDR of its type
-        reason = str(exc) if isinstance(exc, BagError) else f"{where} write failed: {_one_line(exc)}"
+        reason = str(exc) if isinstance(exc, BagError) else f"{where} write failed: {one_line(exc)}"
         try:
             bag.close()
         except BagError as close_exc:

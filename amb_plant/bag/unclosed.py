@@ -1,42 +1,36 @@
-"""Bags that were never closed (the recorder was killed): reading what is recoverable, and ``reindex``.
+"""Bags that were never closed (the recorder was killed): reading what is recoverable.
 
 What a killed recording leaves, per storage (``BagWriter``):
 - MCAP: the file up to the last chunk written (chunks of about 1 MiB; the one being filled is in memory
   and lost), without the summary, footer and metadata.yaml. rosbags' reader needs the footer, so the
   file is read here with the ``mcap`` package's stream reader up to the first incomplete record.
-- sqlite3: every row committed (``BagWriter`` commits every ``bag.SQLITE_COMMIT_PERIOD`` seconds) and a
-  journal of the transaction that was open; opening the database read-write rolls that back, as any
+- sqlite3: every row committed (``BagWriter`` commits every ``writer.SQLITE_COMMIT_PERIOD`` seconds) and
+  a journal of the transaction that was open; opening the database read-write rolls that back, as any
   sqlite reader does, and rosbags then reads the rows.
 
-``open_unclosed`` gives a reader of such a bag for ``BagReader`` and one warning line; ``reindex`` writes
-a complete bag (storage file with its index, and metadata.yaml) from it in place, so that rosbag2 and
-rosbags open it; ``add_parser`` registers ``amb bag reindex BAG ...``.
+``open_unclosed`` gives a reader of such a bag for ``BagReader`` and one warning line.
 """
 
 from __future__ import annotations
 
-import argparse
-import os
-import shutil
 import sqlite3
-import sys
 from pathlib import Path
-from typing import Iterable, Iterator, NamedTuple
+from typing import Iterable, Iterator
 
 from mcap.exceptions import McapError
 from mcap.records import Channel, Chunk, Footer, Message, Schema
 from mcap.stream_reader import StreamReader, breakup_chunk
 from rosbags.interfaces import Connection, ConnectionExtRosbag2, MessageDefinition, MessageDefinitionFormat
-from rosbags.rosbag2 import Reader, Writer
+from rosbags.rosbag2 import Reader
 from rosbags.rosbag2.metadata import parse_qos
 from rosbags.typesys import Stores, get_types_from_idl, get_types_from_msg, get_typestore
 
-from .bag import BAG_VERSION, STORAGES, BagError, BagReader, _one_line, check_replaceable
+from .format import BagError, one_line
 
 _FORMATS = {"ros2msg": MessageDefinitionFormat.MSG, "ros2idl": MessageDefinitionFormat.IDL}
 
 
-def _digest(msgtype: str, msgdef: MessageDefinition) -> str:
+def digest(msgtype: str, msgdef: MessageDefinition) -> str:
     """RIHS01 hash of ``msgtype`` from the definition the bag carries (MCAP channels do not hold it)."""
     store = get_typestore(Stores.EMPTY)
     if msgdef.format == MessageDefinitionFormat.IDL:
@@ -78,7 +72,7 @@ class UnclosedMcap:
             msgdef = MessageDefinition(_FORMATS.get(schema.encoding, MessageDefinitionFormat.MSG),
                                        schema.data.decode())
             qos = parse_qos(ch.metadata.get("offered_qos_profiles", ""))
-            self.connections.append(Connection(cid, ch.topic, schema.name, msgdef, _digest(schema.name, msgdef),
+            self.connections.append(Connection(cid, ch.topic, schema.name, msgdef, digest(schema.name, msgdef),
                                                counts.get(cid, 0), ConnectionExtRosbag2(ch.message_encoding, qos),
                                                self))
         self.message_count = sum(counts.values())
@@ -111,7 +105,7 @@ class UnclosedMcap:
         self.is_open = False
 
 
-def _storage_file(path: Path) -> Path:
+def storage_file(path: Path) -> Path:
     files = [p for p in path.iterdir() if p.suffix in (".mcap", ".db3")]
     if len(files) != 1:
         raise BagError(f"bag {str(path)!r} is not a rosbag2 bag: no metadata.yaml"
@@ -123,7 +117,7 @@ def open_unclosed(path: Path):
     """A reader (rosbags Reader's interface) of the bag directory ``path`` that has no metadata.yaml,
     and the one-line warning saying how much it holds. BagError if there is nothing to read."""
     where = f"bag {str(path)!r}"
-    file = _storage_file(path)
+    file = storage_file(path)
     reader: UnclosedMcap | Reader
     try:
         if file.suffix == ".mcap":
@@ -139,90 +133,8 @@ def open_unclosed(path: Path):
     except BagError:
         raise
     except Exception as exc:
-        raise BagError(f"{where} cannot be read: {_one_line(exc)}") from None
+        raise BagError(f"{where} cannot be read: {one_line(exc)}") from None
     n, end = reader.message_count, reader.end_time
     upto = f"read {n} messages up to t = {(end - 1) / 1e9:.6g} s" if n else "read 0 messages"
     rest = "its storage file is complete" if complete else "the rest is lost"
     return reader, f"{where} was not closed (no metadata.yaml): {upto}, {rest}; amb bag reindex repairs it"
-
-
-class Reindexed(NamedTuple):
-    """What ``reindex`` wrote: message count, topic count, last log time [s] (nan if none), storage."""
-
-    messages: int
-    topics: int
-    end_s: float
-    storage: str
-
-
-def reindex(path: str | Path) -> Reindexed:
-    """Make the bag directory ``path`` that was not closed (no metadata.yaml) a complete rosbag2 bag:
-    its recoverable messages are written, through rosbags' writer, into a new bag of the same storage
-    (with its index and metadata.yaml) next to it, which then replaces it. A bag with a readable
-    metadata.yaml is left alone (BagError: nothing to do)."""
-    path = Path(path)
-    where = f"bag {str(path)!r}"
-    if not path.exists():
-        raise BagError(f"{where} does not exist")
-    check_replaceable(path)  # only a bag directory is replaced
-    if (path / "metadata.yaml").exists():
-        with BagReader(path):
-            pass
-        raise BagError(f"{where} is complete (it has metadata.yaml): nothing to reindex")
-    storage = "mcap" if _storage_file(path).suffix == ".mcap" else "sqlite3"
-    work = path.parent / f".{path.name}.reindex"
-    if work.exists():
-        raise BagError(f"{where}: {work} exists (an earlier reindex that stopped?): remove it first")
-    with BagReader(path) as src:
-        try:
-            work.mkdir()
-            out = Writer(work / path.name, version=BAG_VERSION, storage_plugin=STORAGES[storage])
-            out.open()
-            conns = {}
-            for c in src._reader.connections:
-                ext = c.ext
-                conns[c.id] = out.add_connection(c.topic, c.msgtype, msgdef=c.msgdef.data,
-                                                 rihs01=c.digest or _digest(c.msgtype, c.msgdef),
-                                                 serialization_format=ext.serialization_format,
-                                                 offered_qos_profiles=ext.offered_qos_profiles)
-            n, end = 0, 0
-            for conn, ns, data in src._reader.messages(src._reader.connections):
-                out.write(conns[conn.id], ns, data)
-                n, end = n + 1, max(end, ns)
-            out.close()
-        except Exception as exc:
-            shutil.rmtree(work, ignore_errors=True)
-            raise BagError(f"{where} reindex failed: {_one_line(exc)} (the bag is unchanged)") from None
-    old = work / "unclosed"
-    path.rename(old)
-    (work / path.name).rename(path)
-    shutil.rmtree(work)
-    return Reindexed(n, len(conns), end / 1e9 if n else float("nan"), storage)
-
-
-def cmd_reindex(args) -> int:
-    code = 0
-    for bag in args.bags:
-        try:
-            r = reindex(bag)
-        except BagError as exc:
-            print(f"amb: error: {exc}", file=sys.stderr)
-            code = 2
-            continue
-        print(f"bag {os.fspath(bag)!r} reindexed ({r.storage}): {r.messages} messages on {r.topics} topics"
-              + (f" up to t = {r.end_s:.6g} s" if r.messages else ""))
-    return code
-
-
-def add_parser(subparsers) -> argparse.ArgumentParser:
-    """Register ``amb bag reindex BAG [BAG ...]`` on an argparse subparsers object; returns the ``bag``
-    subparser (the reindex subcommand's func = cmd_reindex)."""
-    p = subparsers.add_parser("bag", help="bag maintenance: reindex a bag that was not closed",
-                              description="Maintenance of rosbag2 bags.")
-    sub = p.add_subparsers(dest="bag_command", metavar="COMMAND", required=True)
-    r = sub.add_parser("reindex", help="write metadata.yaml (and a complete MCAP file) for a killed recording",
-                       description="Make a bag without metadata.yaml (the recorder was killed) a complete "
-                                   "rosbag2 bag from what its storage file holds.")
-    r.add_argument("bags", nargs="+", type=Path, metavar="BAG", help="bag directory without metadata.yaml")
-    r.set_defaults(func=cmd_reindex)
-    return p

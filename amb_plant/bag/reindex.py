@@ -1,0 +1,98 @@
+"""``reindex``: a bag that was never closed made complete in place (storage file with its index, and
+metadata.yaml), so that rosbag2 and rosbags open it; ``add_parser`` registers ``amb bag reindex BAG ...``."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import sys
+from pathlib import Path
+from typing import NamedTuple
+
+from rosbags.rosbag2 import Writer
+
+from .format import BAG_VERSION, STORAGES, BagError, check_replaceable, one_line
+from .reader import BagReader
+from .unclosed import digest, storage_file
+
+class Reindexed(NamedTuple):
+    """What ``reindex`` wrote: message count, topic count, last log time [s] (nan if none), storage."""
+
+    messages: int
+    topics: int
+    end_s: float
+    storage: str
+
+
+def reindex(path: str | Path) -> Reindexed:
+    """Make the bag directory ``path`` that was not closed (no metadata.yaml) a complete rosbag2 bag:
+    its recoverable messages are written, through rosbags' writer, into a new bag of the same storage
+    (with its index and metadata.yaml) next to it, which then replaces it. A bag with a readable
+    metadata.yaml is left alone (BagError: nothing to do)."""
+    path = Path(path)
+    where = f"bag {str(path)!r}"
+    if not path.exists():
+        raise BagError(f"{where} does not exist")
+    check_replaceable(path)  # only a bag directory is replaced
+    if (path / "metadata.yaml").exists():
+        with BagReader(path):
+            pass
+        raise BagError(f"{where} is complete (it has metadata.yaml): nothing to reindex")
+    storage = "mcap" if storage_file(path).suffix == ".mcap" else "sqlite3"
+    work = path.parent / f".{path.name}.reindex"
+    if work.exists():
+        raise BagError(f"{where}: {work} exists (an earlier reindex that stopped?): remove it first")
+    with BagReader(path) as src:
+        try:
+            work.mkdir()
+            out = Writer(work / path.name, version=BAG_VERSION, storage_plugin=STORAGES[storage])
+            out.open()
+            conns = {}
+            for c in src._reader.connections:
+                ext = c.ext
+                conns[c.id] = out.add_connection(c.topic, c.msgtype, msgdef=c.msgdef.data,
+                                                 rihs01=c.digest or digest(c.msgtype, c.msgdef),
+                                                 serialization_format=ext.serialization_format,
+                                                 offered_qos_profiles=ext.offered_qos_profiles)
+            n, end = 0, 0
+            for conn, ns, data in src._reader.messages(src._reader.connections):
+                out.write(conns[conn.id], ns, data)
+                n, end = n + 1, max(end, ns)
+            out.close()
+        except Exception as exc:
+            shutil.rmtree(work, ignore_errors=True)
+            raise BagError(f"{where} reindex failed: {one_line(exc)} (the bag is unchanged)") from None
+    old = work / "unclosed"
+    path.rename(old)
+    (work / path.name).rename(path)
+    shutil.rmtree(work)
+    return Reindexed(n, len(conns), end / 1e9 if n else float("nan"), storage)
+
+
+def cmd_reindex(args) -> int:
+    code = 0
+    for bag in args.bags:
+        try:
+            r = reindex(bag)
+        except BagError as exc:
+            print(f"amb: error: {exc}", file=sys.stderr)
+            code = 2
+            continue
+        print(f"bag {os.fspath(bag)!r} reindexed ({r.storage}): {r.messages} messages on {r.topics} topics"
+              + (f" up to t = {r.end_s:.6g} s" if r.messages else ""))
+    return code
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    """Register ``amb bag reindex BAG [BAG ...]`` on an argparse subparsers object; returns the ``bag``
+    subparser (the reindex subcommand's func = cmd_reindex)."""
+    p = subparsers.add_parser("bag", help="bag maintenance: reindex a bag that was not closed",
+                              description="Maintenance of rosbag2 bags.")
+    sub = p.add_subparsers(dest="bag_command", metavar="COMMAND", required=True)
+    r = sub.add_parser("reindex", help="write metadata.yaml (and a complete MCAP file) for a killed recording",
+                       description="Make a bag without metadata.yaml (the recorder was killed) a complete "
+                                   "rosbag2 bag from what its storage file holds.")
+    r.add_argument("bags", nargs="+", type=Path, metavar="BAG", help="bag directory without metadata.yaml")
+    r.set_defaults(func=cmd_reindex)
+    return p

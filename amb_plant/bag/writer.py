@@ -1,0 +1,148 @@
+"""``BagWriter``: a rosbag2 bag (metadata version 9, MCAP by default or sqlite3) that takes CDR bytes, as
+``rclpy.serialization.serialize_message`` gives them, or message objects of the Jazzy typestore.
+
+``close()`` always writes ``metadata.yaml``, also when leaving its ``with`` block by an exception such as
+KeyboardInterrupt, so an interrupted recording is a complete, readable bag of what was written. A failing
+write (full disk, ...) is a one-line ``BagError``; sqlite3 bags are committed every
+``SQLITE_COMMIT_PERIOD`` seconds, so a killed recording keeps all but its last second.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from contextlib import suppress
+from pathlib import Path
+from typing import Any
+
+from rosbags.interfaces import Qos
+from rosbags.rosbag2 import Writer
+
+from .. import interface as I
+from .format import (BAG_VERSION, DEFAULT_QOS, STORAGES, TYPESTORE, BagError, check_replaceable, interface_name,
+                     one_line, qos, reason)
+
+SQLITE_COMMIT_PERIOD = 1.0  # [s] wall time between commits of a sqlite3 bag being written
+
+
+def cdr_length(data: bytes | memoryview, msgtype: str) -> int:
+    """Length [bytes] of the CDR message at the start of ``data``, padded to 4.
+
+    rclpy's ``serialize_message`` returns rmw's size estimate, which for some types (JointState with an
+    empty sequence of doubles last) is 4 bytes longer than the message; rosbags rejects more than 3
+    trailing bytes, so the writer cuts to this length."""
+    msgdef = TYPESTORE.get_msgdef(msgtype)
+    func = msgdef.deserialize_cdr_le if data[1] else msgdef.deserialize_cdr_be
+    _, pos = func(data[4:], 0, msgdef.cls, TYPESTORE)
+    return 4 + pos + (-pos) % 4
+
+
+
+class BagWriter:
+    """A rosbag2 bag being written. Use as a context manager, or call ``close()`` yourself.
+
+    ``path`` is the bag directory; an existing path is refused (``BagError``) unless ``force``, which
+    replaces it if it is a rosbag2 bag and refuses anything else (``check_replaceable``). ``storage`` is
+    "mcap" (default) or "sqlite3".
+
+    A write that fails (full disk or any other error of the storage) raises ``BagError("bag '<path>'
+    write failed: No space left on device")``; later writes raise it again, and ``close()`` still closes
+    the storage with what was written before. If even that fails, ``close()`` raises a BagError and the
+    bag is left without metadata.yaml: ``amb analyze`` reads what is recoverable and ``amb bag reindex``
+    completes it.
+    """
+
+    def __init__(self, path: str | Path, storage: str = "mcap", force: bool = False):
+        self.path = Path(path)
+        if storage not in STORAGES:
+            raise BagError(f"bag {str(self.path)!r}: storage {storage!r} is not one of {', '.join(STORAGES)}")
+        if self.path.exists() or self.path.is_symlink():
+            if not force:
+                raise BagError(f"bag {str(self.path)!r} exists already: not overwriting it without --force")
+            for entry in check_replaceable(self.path):
+                entry.unlink()
+            self.path.rmdir()
+        self.storage = storage
+        self._writer = Writer(self.path, version=BAG_VERSION, storage_plugin=STORAGES[storage])
+        try:
+            self._writer.open()
+        except Exception as exc:  # parent missing, permissions, ...
+            raise BagError(f"bag {str(self.path)!r} cannot be created: {one_line(exc)}") from None
+        self._connections: dict[str, Any] = {}
+        self._lengths: dict[tuple[str, int], int] = {}
+        self._closed = False
+        self.failure: str | None = None  # the reason of the first failed write
+        self._sqlite = getattr(self._writer.storage, "conn", None) if storage == "sqlite3" else None
+        self._commit_at = 0.0  # monotonic time [s] of the next sqlite3 commit (the first write commits)
+
+    def _failed(self, exc: BaseException) -> BagError:
+        self.failure = self.failure or reason(exc)
+        return BagError(f"bag {str(self.path)!r} write failed: {self.failure}")
+
+    def topic(self, name: str, msgtype: str | None = None, offered_qos: Qos | None = None) -> None:
+        """Register topic ``name`` (type from ``interface.TYPES`` unless given, "/amb/x" and "amb/x" alike;
+        QoS from DEFAULT_QOS or reliable keep-last 10). Registering the same topic again does nothing."""
+        if name in self._connections:
+            return
+        known = interface_name(name)
+        if msgtype is None:
+            if known not in I.TYPES:
+                raise BagError(f"bag {str(self.path)!r}: no message type known for topic {name!r}")
+            msgtype = I.TYPES[known]
+        profile = offered_qos or DEFAULT_QOS.get(known, qos(10))
+        if self.failure:
+            raise BagError(f"bag {str(self.path)!r} write failed: {self.failure}")
+        try:
+            self._connections[name] = self._writer.add_connection(
+                name, msgtype, typestore=TYPESTORE, serialization_format="cdr", offered_qos_profiles=[profile])
+        except Exception as exc:
+            raise self._failed(exc) from None
+
+    def write(self, name: str, t_ns: int, data: bytes | memoryview) -> None:
+        """Write one CDR-serialized message received at ``t_ns``; registers the topic on first use."""
+        if self._closed:
+            raise BagError(f"bag {str(self.path)!r} is closed")
+        if self.failure:
+            raise BagError(f"bag {str(self.path)!r} write failed: {self.failure}")
+        conn = self._connections.get(name)
+        if conn is None:
+            self.topic(name)
+            conn = self._connections[name]
+        key = (name, len(data))
+        n = self._lengths.get(key)
+        if n is None:   # fixed-layout messages have one length: measured once per topic and size
+            n = self._lengths[key] = cdr_length(data, conn.msgtype)
+        try:
+            self._writer.write(conn, int(t_ns), data[:n] if n < len(data) else data)
+            if self._sqlite is not None and time.monotonic() >= self._commit_at:
+                self._sqlite.commit()  # rosbags commits only at close: a killed recording would keep nothing
+                self._commit_at = time.monotonic() + SQLITE_COMMIT_PERIOD
+        except Exception as exc:
+            raise self._failed(exc) from None
+
+    def write_msg(self, name: str, t_ns: int, msg: Any) -> None:
+        """Write a message object of the Jazzy typestore (serialized here)."""
+        self.write(name, t_ns, TYPESTORE.serialize_cdr(msg, msg.__msgtype__))
+
+    def close(self) -> None:
+        """Finish the storage file and write metadata.yaml. Safe to call more than once.
+
+        If that fails (a full disk), the storage is closed as it is and a BagError says so: the bag has
+        no metadata.yaml then, and ``amb bag reindex`` completes it."""
+        if self._closed:
+            return
+        self._closed = True
+        try:
+            self._writer.close()
+        except Exception as exc:
+            with suppress(Exception):  # the storage is closed as far as it can be; reindex recovers the rest
+                self._writer.abort()
+            raise BagError(f"bag {str(self.path)!r} close failed: {reason(exc)}; what was written is "
+                           f"recoverable with amb bag reindex {os.fspath(self.path)}") from None
+
+    def __enter__(self) -> "BagWriter":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        # close, not abort, on any exception (Ctrl-C included): what was written stays a readable bag
+        self.close()
