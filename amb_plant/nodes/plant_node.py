@@ -5,7 +5,9 @@ Topics, types and units: amb_plant.interface (and the README's interface contrac
 testable without DDS: a run (amb_plant.plant_run: plant, record, command protocol, sensor model, tick
 timing), its sync mode's runner (amb_plant.runners: lockstep, realtime, internal) and the port that
 publishes and receives for it (ros_port: pre-serialized CDR), the recorder (recorder: a writer process),
-and the loop that serves services without an executor (poller).
+and the loop that serves services without an executor (poller). The node's own parameters, its services,
+its amb/command intake and its reports (/diagnostics in slack-sized steps, the summary) are plant_params,
+plant_services, plant_commands and plant_report.
 
 Lifecycle (rclpy.lifecycle; ``autostart`` makes it configure and activate at start): configure builds
 the plant and opens the bag, activate ticks, deactivate pauses (``~/pause true`` is the same), cleanup
@@ -29,25 +31,23 @@ from std_msgs.msg import String
 
 from .. import interface as I
 from ..bag import bag_topic
-from ..cdr import CdrError, decode_vector3_stamped
-from ..health import health
-from ..jsonio import dumps
 from ..plant_run import PlantRun
 from ..runners import Settings, build
 from ..simulator import compiled_pid, controller_label
-from ..timing import Thresholds, assess
+from ..timing import Thresholds
 from .parameters import NodeParameters
+from .plant_commands import CommandIntake
 from .plant_params import OWN, REALTIME_DECIMATION
+from .plant_report import PlantReport
 from .plant_services import PlantServices
 from .poller import Poller
 from .recorder import Recorder
 from .ros_port import Decimation, RosPort
-from .runtime import LATCHED, Diagnostics, run_node, running, schedule
+from .runtime import LATCHED, run_node, running, schedule
 
 NOTE_EVERY = 5.0      # s between "waiting for a controller" log lines (the first after FIRST_NOTE s)
 FIRST_NOTE = 2.0
 IDLE_WAIT = 0.05      # s: longest blocking wait while not ticking
-CHECK_EVERY = 5       # diagnostics periods between interference checks while ticking
 SUCCESS, FAILURE = TransitionCallbackReturn.SUCCESS, TransitionCallbackReturn.FAILURE
 
 
@@ -60,6 +60,7 @@ class PlantNode(LifecycleNode):
         self.params.listeners.append(self._on_parameters)
         v = self.params.values
         self.mode = v["mode"]
+        self.on_command = CommandIntake(self).receive     # a raw amb/command, as the port takes it
         self.port = RosPort(self, self.mode)
         self.pub_config = self.create_publisher(String, I.CONFIG, LATCHED)
         self.services_ = PlantServices(self)
@@ -70,8 +71,7 @@ class PlantNode(LifecycleNode):
                 self.create_subscription(msg_type, topic, lambda data, name=name: self._record(name, data), 100,
                                          raw=True)
         self.poller = Poller(self, exclude=(self.port.sub_command,))
-        self.status_name = f"{self.get_fully_qualified_name()}: plant"
-        self.diagnostics = Diagnostics(self, self.status_name)
+        self.report = PlantReport(self)
         self.settings = Settings(clock=time.perf_counter)
         self.run_ = None              # the PlantRun of the current run (None while unconfigured)
         self.runner = None
@@ -86,9 +86,6 @@ class PlantNode(LifecycleNode):
         self.counts = {"rejected_service_calls": 0, "undecodable_commands": 0}
         self.interference = {"command_publishers_max": 0, "sensor_publishers_max": 0}
         self.scheduling: dict = {}
-        self.bag_stats: dict = {}     # the recorder's counts (recorder.Recorder.stats), kept after it closed
-        self.age_noted = False
-        self.checks = 0               # periodic jobs started
         self._config_error: Exception | None = None
         self._apply_settings()
         if v["autostart"]:
@@ -148,7 +145,7 @@ class PlantNode(LifecycleNode):
         self.wait_since = time.perf_counter()
         self.last_note = self.wait_since - NOTE_EVERY + FIRST_NOTE
         self.counts = dict.fromkeys(self.counts, 0)
-        self.bag_stats = {}
+        self.report.bag_stats = {}
         self.interference = dict.fromkeys(self.interference, 0)
         config = serialize_message(String(data=json.dumps(dict(cfg.items()))))
         self.pub_config.publish(config)
@@ -208,13 +205,9 @@ class PlantNode(LifecycleNode):
 
     # ---------------------------------------------------------------- main loop
     def run(self) -> None:
-        """Tick while active; otherwise wait on the node's entities. Every diagnostics_period the interference
-        check and /diagnostics are due: as a job of short steps (``_periodic``), one step after each tick,
-        so that each fits in the slack before the next tick (in one piece they cost 300-600 us here, which
-        would make several ticks late)."""
-        for _ in self._periodic():
-            pass
-        job, due = None, time.perf_counter() + self.params.values["diagnostics_period"]
+        """Tick while active; otherwise wait on the node's entities. After each pass, one step of the periodic
+        interference check and /diagnostics (PlantReport.step)."""
+        self.report.start()
         while running():
             if self.reset_requested:
                 self._stop_ticking()
@@ -239,21 +232,7 @@ class PlantNode(LifecycleNode):
                 self.port.drain()
                 if self.waiting:
                     self._check_controller()
-            if job is not None:
-                job = None if next(job, None) is None else job
-            elif time.perf_counter() >= due:
-                self.checks += 1
-                job, due = self._periodic(), time.perf_counter() + self.params.values["diagnostics_period"]
-
-    def _periodic(self):
-        """The periodic work as steps (a generator): the interference check (two graph queries; every
-        CHECK_EVERY periods while ticking), then /diagnostics (publish_diagnostics' steps)."""
-        if not self.ticking or self.checks % CHECK_EVERY == 0:
-            self.port.check_interference(self.interference, 0)
-            yield True
-            self.port.check_interference(self.interference, 1)
-            yield True
-        yield from self._diagnostics_steps()
+            self.report.step()
 
     def _start_ticking(self) -> None:
         """Ticking (re)starts: garbage collection out of the loop, scheduling once, the runner's clocks."""
@@ -293,52 +272,10 @@ class PlantNode(LifecycleNode):
         if self.recorder is not None and self.run_ is not None:
             self.recorder.write_raw(topic, I.stamp_ns(self.run_.plant.tick, self.run_.rate), data)
 
-    def on_command(self, data: bytes) -> None:
-        """A raw amb/command: recorded as received (bad ones included), decoded, judged by the protocol."""
-        run = self.run_
-        if run is None:
-            return
-        try:
-            ns, vx, vy, _ = decode_vector3_stamped(data)
-        except CdrError as exc:
-            self.counts["undecodable_commands"] += 1
-            if self.counts["undecodable_commands"] in (1, 10, 100, 1000):
-                self.get_logger().warning(f"undecodable command #{self.counts['undecodable_commands']}: {exc}")
-            return
-        if self.recorder is not None:
-            self.recorder.write(I.COMMAND, ns, data)
-        k = I.tick_of(ns, run.rate)
-        verdict = run.protocol.receive(k, vx, vy)
-        if verdict in ("rejected", "duplicate"):
-            n = run.protocol.counts[f"{verdict}_commands"]
-            if n in (1, 10, 100, 1000):
-                why = ("non-finite, or a sample not yet published (newest out: "
-                       f"{run.protocol.newest_published}); holding the last valid one" if verdict == "rejected" else
-                       "a second answer to a sample already answered: is another controller publishing on "
-                       f"{self.port.sub_command.topic_name}? The first answer stands")
-                self.get_logger().warning(f"{verdict} command #{n} for tick {k} ({vx!r}, {vy!r}): {why}")
-
-    # ---------------------------------------------------------------- reporting
-    def summary(self) -> dict:
-        """The run's summary (PlantRun.summary) with the controller law, service and decoding counts,
-        interference, the recorder's counts and the realtime scheduling."""
-        out = self.run_.summary()
-        out["controller_law"] = self.law_name()
-        out.update(self.counts)
-        out.update(self.interference)
-        # a killed controller's publisher stays in the DDS graph until its lease expires, so more than one
-        # publisher on amb/command alone is a warning; answers twice to one sample, or a second plant, are not
-        out["interference"] = (self.interference["sensor_publishers_max"] > 1
-                               or self.run_.protocol.counts["duplicate_commands"] > 0)
-        if self.recorder is not None:
-            self.bag_stats = self.recorder.stats()
-        out.update(self.bag_stats)
-        if self.mode == "realtime":
-            out["scheduling"] = self.scheduling
-        return out
-
+    # ---------------------------------------------------------------- end of a run
     def finish(self, reason: str) -> None:
-        """End the run: log and write the summary (also on Ctrl-C, with what was computed); close the bag."""
+        """End the run: close the bag, then report (PlantReport.final: the summary written and logged, also on
+        Ctrl-C, with what was computed)."""
         run = self.run_
         if run is None or self.reported:
             return
@@ -346,68 +283,9 @@ class PlantNode(LifecycleNode):
         run.end(reason)
         self.failed = self.failed or run.failed
         if self.recorder is not None:
-            self.bag_stats = self.recorder.stats()
+            self.report.bag_stats = self.recorder.stats()
             self._close_bag()
-        summary = self.summary()
-        path = self.params.values["summary_path"]
-        if path:
-            try:
-                with open(path, "w") as f:
-                    f.write(dumps(summary))
-            except OSError as exc:
-                self.get_logger().error(f"summary_path {path!r} cannot be written: {exc}")
-        self.get_logger().info(f"run {run.end_reason} at tick {run.plant.tick}: "
-                               + ", ".join(f"{k} {summary[k]:.6g}" for k in ("peak_contact_force_N",
-                                           "steady_contact_force_N", "ticks_per_s") if k in summary))
-        self.publish_diagnostics()
-
-    def publish_diagnostics(self) -> None:
-        for _ in self._diagnostics_steps():
-            pass
-
-    def _diagnostics_steps(self):
-        """/diagnostics in steps of at most about 100 us here: the timing window and the level, the values
-        as strings, their encoding, the message published."""
-        run = self.run_
-        if run is None:
-            self.diagnostics.publish("OK", "unconfigured", {"mode": self.mode})
-            return
-        p = run.protocol
-        timing = ("OK", "")
-        values: dict = {}
-        if run.timing is not None:
-            window = run.timing.window(run.wall)
-            timing = assess(window, run.rate, self.thresholds)
-            values.update({f"window_{k}": v for k, v in window.items()})
-            beyond = window["beyond_delay_share"]
-            if beyond is not None and beyond > 0.5 and not self.age_noted:
-                self.age_noted = True
-                self.get_logger().warning(f"command age exceeds the controller's designed delay of {run.delay} "
-                                          f"(controller.delay_samples) on {100 * beyond:.0f} % of ticks: the closed "
-                                          "loop is not the system the gains were designed for")
-        dropped = self.recorder.newly_dropped() if self.recorder is not None else 0
-        if dropped:
-            self.get_logger().warning(f"bag writer behind: {dropped} messages dropped (bag_dropped_messages)")
-        state = run.end_reason or ("paused" if not self.active else
-                                   "waiting for a controller" if self.waiting else "running")
-        failed = self.failed or (run.end_reason if run.end_reason.startswith("stopped") else "")
-        level, text = health(state, failed=failed, timing=timing, dropped=dropped,
-                             lost_policy=self.settings.timeout_policy if p.lost else "",
-                             interference=max(self.interference.values()) > 1)
-        yield True
-        sim_t = run.plant.t
-        values = {"mode": self.mode, "tick": run.plant.tick, "sim_time_s": sim_t,
-                  "realtime_factor": sim_t / run.wall if run.wall > 0 else 0.0,
-                  "ticks_per_s": run.plant.tick / run.wall if run.wall > 0 else 0.0,
-                  "in_contact": run.plant.in_contact, "contact_episodes": run.plant.episode_count,
-                  "peak_contact_force_N": run.plant.peak_force, "controller_lost": p.lost,
-                  "controller_lost_ticks": sum(loss.ticks for loss in p.losses),
-                  "waiting_for_controller": self.waiting, **p.counts, **self.counts, **self.interference, **values}
-        values = {k: str(v) for k, v in values.items()}
-        yield True
-        data = self.diagnostics.encode(level, text, values)
-        yield True
-        self.diagnostics.send(data)
+        self.report.final()
 
     def destroy_node(self) -> None:
         self.poller.close()

@@ -1,0 +1,43 @@
+"""The plant node's amb/command intake: each raw message the port takes, recorded as received (rejected
+ones included; an undecodable one is not), decoded (amb_plant.cdr) and judged by the run's command
+protocol. Undecodable, rejected and duplicate commands are counted and warned about at the 1st, 10th,
+100th and 1000th."""
+
+from __future__ import annotations
+
+from .. import interface as I
+from ..cdr import CdrError, decode_vector3_stamped
+
+WARN_AT = (1, 10, 100, 1000)   # the counts at which a bad command is logged
+
+
+class CommandIntake:
+    """``receive(data)``: one raw amb/command of ``node`` (a PlantNode, whose ``on_command`` it is)."""
+
+    def __init__(self, node):
+        self.node = node
+
+    def receive(self, data: bytes) -> None:
+        node = self.node
+        run = node.run_
+        if run is None:
+            return
+        try:
+            ns, vx, vy, _ = decode_vector3_stamped(data)
+        except CdrError as exc:
+            node.counts["undecodable_commands"] += 1
+            if node.counts["undecodable_commands"] in WARN_AT:
+                node.get_logger().warning(f"undecodable command #{node.counts['undecodable_commands']}: {exc}")
+            return
+        if node.recorder is not None:
+            node.recorder.write(I.COMMAND, ns, data)
+        k = I.tick_of(ns, run.rate)
+        verdict = run.protocol.receive(k, vx, vy)
+        if verdict in ("rejected", "duplicate"):
+            n = run.protocol.counts[f"{verdict}_commands"]
+            if n in WARN_AT:
+                why = ("non-finite, or a sample not yet published (newest out: "
+                       f"{run.protocol.newest_published}); holding the last valid one" if verdict == "rejected" else
+                       "a second answer to a sample already answered: is another controller publishing on "
+                       f"{node.port.sub_command.topic_name}? The first answer stands")
+                node.get_logger().warning(f"{verdict} command #{n} for tick {k} ({vx!r}, {vy!r}): {why}")
