@@ -209,6 +209,16 @@ def test_cli_refuses_bad_studies_in_one_line(tmp_path):
     assert proc.returncode == 2 and "study: section is read by amb sweep only" in proc.stderr
 
 
+def test_cli_warns_of_diverged_runs(tmp_path):
+    """One RK4 substep per tick is unstable for the bearing on its mount (h |lambda| = 12.7 > 2.8): every
+    run diverges, and the study says so beside counting them, still exiting 0 (they are data)."""
+    proc = _amb("sweep", "--beta=-135,135", "--set", "sim.substeps=1", "--duration", "0.02", "--set",
+                "sim.window=0.01", "--workers", "0", "--out", str(tmp_path / "d"), "--json")
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads(proc.stdout)["events"]["diverged"] == 2
+    assert "amb: warning: 2 of 2 runs diverged" in proc.stderr and "samples.jsonl" in proc.stderr
+
+
 def test_cli_ctrl_c_keeps_the_finished_samples_and_resume_completes(tmp_path):
     out = tmp_path / "s"
     args = ["sweep", "--beta=-135,135", "--vary", "mu=uniform:0.05:0.15", "--samples", "60", "--duration", "0.1",

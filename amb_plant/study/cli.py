@@ -6,9 +6,11 @@ import argparse
 from pathlib import Path
 
 from ..cli_options import add_common, config_overrides, config_path, warn
+from ..events import DIVERGED
 from ..exitcodes import INTERRUPTED, OK
 from ..jsonio import dumps
 from ..params import Config, read_yaml
+from .store import SAMPLES
 
 DEFAULT_BETA = "-180:165:15"
 
@@ -71,6 +73,10 @@ def cmd_sweep(args) -> int:
     result = run_study(spec, base, args.out, workers=args.workers, scheduler=args.scheduler, batch=args.batch,
                        resume=args.resume, force=args.force, progress=not args.json, marks=marks)
     totals = {e: sum(c["events"][e]["count"] for c in result.cells) for e in result.cells[0]["events"]}
+    if totals[DIVERGED]:
+        warn(f"{totals[DIVERGED]} of {len(result.rows)} runs diverged (the state became non-finite or left the "
+             f"bearing: no touchdown outcome); they are counted as the outcome {DIVERGED!r} and kept in "
+             f"{result.out / SAMPLES}")
     if args.json:
         print(dumps({"complete": result.complete, "samples": len(result.rows), "samples_total": spec.total,
                      "cells": len(result.cells), "events": totals, "files": [str(f) for f in result.files]}))
