@@ -1,7 +1,10 @@
 """The realtime plant over real DDS: its /diagnostics levels and its log, in situations whose outcome
 does not depend on the machine's timing (timing figures are bench/bench_realtime.py's business)."""
 
+import json
+
 from diagnostic_msgs.msg import DiagnosticStatus
+from std_srvs.srv import Trigger
 
 from rostest import log_of, read_json, wait_exit
 
@@ -19,12 +22,15 @@ def test_a_tick_slower_than_the_period_is_an_error(procs, client):
     """Two thousand substeps per tick (about 1 ms of work for a 100 us period): the loop cannot keep up. The
     rotor rests on the auxiliary bearing (x_r = -c_r, no controller: the AMB's negative stiffness holds it
     there), so every tick takes the contact path; a rotor that never touches would take the cheap
-    free-flight ticks and keep up."""
+    free-flight ticks and keep up. Its services are still answered."""
     procs.node("plant", {**QUIET, "initial.x_r": -5e-4, "mode": "realtime", "wait_for_controller": False,
                          "sim.duration": 100.0,
                          "sim.substeps": 2000, "diagnostics_period": 0.2})
     seen = plant_levels(client, until=lambda s: any(level == DiagnosticStatus.ERROR for level, _ in s))
     assert any("cannot keep up" in text for level, text in seen if level == DiagnosticStatus.ERROR)
+    # no tick has slack for services: the loop serves once per runners.realtime.STARVE_LIMIT anyway
+    state = json.loads(client.call(Trigger, "/plant/contact_state").message)
+    assert state["tick"] > 0 and state["in_contact"] is True
 
 
 def test_command_age_beyond_the_limit_warns_and_the_designed_delay_is_noted_once(procs, client, tmp_path):

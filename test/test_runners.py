@@ -13,6 +13,7 @@ from amb_plant import Config
 from amb_plant import layout as L
 from amb_plant.plant_run import PlantRun
 from amb_plant.runners import Settings, build
+from amb_plant.runners.realtime import STARVE_LIMIT
 from amb_plant.simulator import simulate
 from amb_plant.timing import Thresholds, TickTiming, assess
 
@@ -148,6 +149,14 @@ def test_realtime_start_up_is_not_lateness():
 def test_realtime_serves_services_in_the_slack():
     _, port, _ = drive("realtime")
     assert port.served > 0
+
+
+def test_realtime_behind_still_serves_services():
+    """Every tick costs 150 us, beyond the 100 us period: the loop never has slack, and used to serve no
+    service call at all. It now serves once per STARVE_LIMIT of wall time."""
+    run, port, _ = drive("realtime", cost=lambda k: 150e-6)
+    assert run.summary()["late_share"] > 0.95   # late from the first ticks on
+    assert run.wall / STARVE_LIMIT - 2 <= port.served <= run.wall / STARVE_LIMIT + 1
 
 
 def test_diagnostics_levels_follow_the_timing():

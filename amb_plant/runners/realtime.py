@@ -1,12 +1,14 @@
 """Realtime: tick k starts at its wall-clock due time t0 + (k - k0) / rate and holds the newest valid
 command received (zero-order hold), whatever sample it answers; its age in ticks is measured.
 
-Per tick, on the critical path: sample k goes out, the commands received so far are taken
-(non-blocking), the newest valid one is applied and the physics step runs. Everything else (service calls, the bag's
-hand-off, /diagnostics) runs in the slack before the next due time, a few microseconds at a time
-(Port.serve). (t0, k0) are taken when ticking starts or resumes, so start-up and pauses are not
-counted as lateness. The controller counts as lost after ``command_timeout`` s of wall time without
-a valid command (commands.CommandProtocol.newest); the policy ``stop`` then ends the run.
+Per tick, on the critical path: sample k goes out, the commands received so far are taken (non-blocking),
+the newest valid one is applied and the physics step runs. Service calls, parameters and the bag's
+hand-off run in the slack before the next due time, a few microseconds at a time (Port.serve). A loop
+that is behind has no slack: it then serves once every STARVE_LIMIT s of wall time anyway, on the
+critical path (that tick is later by the call it serves), so that a call is answered late rather than
+never. (t0, k0) are taken when ticking starts or resumes, so start-up and pauses are not counted as
+lateness. The controller counts as lost after ``command_timeout`` s of wall time without a valid command
+(commands.CommandProtocol.newest); the policy ``stop`` then ends the run.
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ from .port import Log, Port, Settings
 from .window import Windows
 
 SERVE_MARGIN = 30e-6   # s: slack work only while the next tick is at least this far away
+STARVE_LIMIT = 0.01    # s: the longest a loop that is behind goes without serving
 
 
 class Realtime:
@@ -25,12 +28,14 @@ class Realtime:
         self.origin = (0.0, 0)
         self.started = 0.0
         self.last_valid = (0, 0.0)      # protocol.valid count and the wall time it last changed
+        self.served = 0.0               # wall time of the last Port.serve
 
     def start(self) -> None:
         now = self.settings.clock()
         self.origin = (now, self.run.plant.tick)
         self.started = now - self.run.wall
         self.last_valid = (self.run.protocol.valid, now)
+        self.served = now
 
     def stop(self) -> None:
         pass
@@ -45,7 +50,11 @@ class Realtime:
         while now < due:
             if due - now > SERVE_MARGIN:
                 port.serve()
+                self.served = now
             now = clock()
+        if now - self.served > STARVE_LIMIT:
+            port.serve()
+            self.served = now = clock()
         lateness = now - due
         row = run.begin_tick()
         _, x, y = run.measure()
