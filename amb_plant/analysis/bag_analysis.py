@@ -18,6 +18,7 @@ from .stream import TRACE_POINTS, TouchdownStream
 
 TOPIC_KEYS = {"contact": I.CONTACT, "state": I.STATE, "config": I.CONFIG}
 
+
 def parse_topics(items: Iterable[str] | Mapping[str, str] | None) -> dict[str, str]:
     """Topic names by key (contact, state, config), defaults from interface.py; ``KEY=NAME`` strings or a
     mapping override them. Unknown keys raise ParameterError."""

@@ -13,6 +13,7 @@ from ..params import Config, ParameterError
 from .bag_analysis import TOPIC_KEYS
 from .report import analyze
 
+
 def cmd_analyze(args) -> int:
     try:
         fallback = Config.load(config_path(args))

@@ -12,6 +12,7 @@ from ..jsonio import finite
 from ..params import BY_KEY, Config, ParameterError
 from .bag_analysis import BagAnalysis, analyze_bag
 
+
 def _fmt(v: Any) -> str:
     """3e8 for 3e+08, 2e-4 for 2e-04, 135 for 135.0."""
     if not isinstance(v, float):

@@ -16,6 +16,7 @@ from .format import BAG_VERSION, STORAGES, BagError, check_replaceable, one_line
 from .reader import BagReader
 from .unclosed import digest, storage_file
 
+
 class Reindexed(NamedTuple):
     """What ``reindex`` wrote: message count, topic count, last log time [s] (nan if none), storage."""
 
