@@ -10,7 +10,7 @@ from pathlib import Path
 from .analysis import add_parser as add_analyze_parser
 from .bag.reindex import add_parser as add_bag_parser
 from .bag import BagError
-from .cli_options import add_common, config_overrides, config_path, warn
+from .cli_options import add_common, config_overrides, config_path, error, warn
 from .exitcodes import CONTROLLER_LOST, FAILED, INTERRUPTED, OK
 from .jsonio import dumps
 from .params import SCHEMA, Config, ParameterError
@@ -133,7 +133,7 @@ def cmd_experiment(args) -> int:
                                  no_controller=args.no_controller, namespace=args.namespace,
                                  tolerate_controller_loss=args.tolerate_controller_loss)
     except ExperimentError as exc:
-        print(f"amb: error: {exc}", file=sys.stderr)
+        error(exc)
         return exc.code
     if args.json:
         print(dumps(summary))
@@ -229,7 +229,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return args.func(args)
     except (ParameterError, BagError, StudyError) as exc:
-        print(f"amb: error: {exc}", file=sys.stderr)
+        error(exc)
         return 2
     except KeyboardInterrupt:
         print("amb: interrupted", file=sys.stderr)

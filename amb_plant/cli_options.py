@@ -1,5 +1,5 @@
 """What the ``amb`` commands share: --config (default: the case study of a source checkout), --set and
---json, how they become a configuration, and the warning line."""
+--json, how they become a configuration, and the warning and error lines."""
 
 from __future__ import annotations
 
@@ -39,3 +39,8 @@ def config_overrides(args: argparse.Namespace) -> list[str]:
 def warn(text: str) -> None:
     """One ``amb: warning:`` line on stderr."""
     print(f"amb: warning: {text}", file=sys.stderr)
+
+
+def error(text: object) -> None:
+    """One ``amb: error:`` line on stderr (the command then exits 2, exitcodes.BAD_INPUT, or its own code)."""
+    print(f"amb: error: {text}", file=sys.stderr)

@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 from ..bag import BagError
-from ..cli_options import config_path, warn
+from ..cli_options import config_path, error, warn
 from ..params import Config, ParameterError
 from .bag_analysis import TOPIC_KEYS
 from .report import analyze
@@ -20,7 +20,7 @@ def cmd_analyze(args) -> int:
         result = analyze(args.bags, args.out, cfg=fallback, topics=args.topics or None,
                          progress=sys.stderr.isatty() and not args.json, overrides=args.set or ())
     except (BagError, ParameterError) as exc:
-        print(f"amb: error: {exc}", file=sys.stderr)
+        error(exc)
         return 2
     for d in result["bags"].values():
         for line in d["summary"]["warnings"]:

@@ -6,12 +6,12 @@ from __future__ import annotations
 import argparse
 import os
 import shutil
-import sys
 from pathlib import Path
 from typing import NamedTuple
 
 from rosbags.rosbag2 import Writer
 
+from ..cli_options import error
 from .format import BAG_VERSION, STORAGES, BagError, check_replaceable, one_line
 from .reader import BagReader
 from .unclosed import digest, storage_file
@@ -77,7 +77,7 @@ def cmd_reindex(args) -> int:
         try:
             r = reindex(bag)
         except BagError as exc:
-            print(f"amb: error: {exc}", file=sys.stderr)
+            error(exc)
             code = 2
             continue
         print(f"bag {os.fspath(bag)!r} reindexed ({r.storage}): {r.messages} messages on {r.topics} topics"

@@ -27,6 +27,7 @@ import yaml
 
 from .. import interface as I
 from ..bag import STORAGES, BagError
+from ..cli_options import warn
 from ..exitcodes import CONTROLLER_LOST, FAILED
 from ..params import Config, ParameterError
 from ..simulator import controller_label
@@ -229,8 +230,8 @@ def _follow(procs: dict, cfg: Config, progress: bool, status_name: str, tolerate
                 noted = True
                 if not tolerate:
                     return controller.returncode
-                print(f"amb: warning: the controller exited (code {controller.returncode}) before the run ended; "
-                      "the plant runs on by its timeout_policy", file=sys.stderr)
+                warn(f"the controller exited (code {controller.returncode}) before the run ended; the plant runs "
+                     "on by its timeout_policy")
             if watcher is None:
                 time.sleep(POLL)
                 continue

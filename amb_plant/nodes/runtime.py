@@ -13,7 +13,6 @@ import contextlib
 import faulthandler
 import os
 import signal
-import sys
 import threading
 
 import rclpy
@@ -22,6 +21,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy
 
 from ..cdr import DiagnosticsEncoder
+from ..cli_options import error
 from ..exitcodes import BAD_INPUT, FAILED, OK
 from ..interface import DIAGNOSTICS
 
@@ -158,7 +158,7 @@ def run_node(node_class, args: list[str] | None = None) -> int:
         if node is None:
             if not ours(exc):
                 raise
-            print(f"amb: error: {one_line(exc)}", file=sys.stderr)
+            error(one_line(exc))
             return BAD_INPUT
         code = _failed(node, exc)
     finally:
@@ -171,6 +171,6 @@ def run_node(node_class, args: list[str] | None = None) -> int:
 
 def _failed(node, exc: BaseException) -> int:
     reason = one_line(exc)
-    print(f"amb: error: {node.get_name()} failed: {reason}", file=sys.stderr)
+    error(f"{node.get_name()} failed: {reason}")
     node.finish(f"failed: {reason}")
     return FAILED
