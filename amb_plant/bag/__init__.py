@@ -10,11 +10,10 @@
 - ``pipe``: ``BagPipe``, a bag written by a child process, so that a real-time loop only copies bytes.
 """
 
-from .format import BAG_VERSION, STORAGES, TYPESTORE, BagError, bag_topic, qos
+from .format import STORAGES, TYPESTORE, BagError, bag_topic
 from .reader import BagMessage, BagReader, TopicInfo, read_bag
-from .result_bag import config_message, header, joint_state, stamp_of, vector3_stamped, write_result_bag
+from .result_bag import config_message, joint_state, stamp_of, vector3_stamped, write_result_bag
 from .writer import BagWriter
 
-__all__ = ["BAG_VERSION", "STORAGES", "TYPESTORE", "BagError", "BagMessage", "BagReader", "BagWriter", "TopicInfo",
-           "bag_topic", "config_message", "header", "joint_state", "qos", "read_bag", "stamp_of", "vector3_stamped",
-           "write_result_bag"]
+__all__ = ["STORAGES", "TYPESTORE", "BagError", "BagMessage", "BagReader", "BagWriter", "TopicInfo",
+           "bag_topic", "config_message", "joint_state", "read_bag", "stamp_of", "vector3_stamped", "write_result_bag"]
