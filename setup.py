@@ -17,8 +17,9 @@ setup(
         ("share/" + package_name + "/config", glob("config/*.yaml")),
         ("share/" + package_name + "/launch", glob("launch/*.launch.py")),
     ],
+    package_data={"amb_plant.nodes": ["fastdds.xml"]},   # the nodes' DDS profile (nodes/dds_profile.py)
     install_requires=["setuptools"],
-    zip_safe=True,
+    zip_safe=False,
     maintainer="amb_plant maintainers",
     maintainer_email="maintainers@amb-plant.invalid",
     description="Magnetic-bearing touchdown HIL emulator over ROS 2",

@@ -76,14 +76,16 @@ STAMP_STEP_NS = 1_000_000_000 // RATE_HZ     # stamp of tick k = k * 100 000 ns 
 WORK_S = 5e-6                                # stand-in for the plant's computation per tick
 JOINTS = ["rotor_x", "rotor_y", "rotor_spin"]
 SENSOR_TOPIC, COMMAND_TOPIC = "bench/sensor", "bench/command"
-CASES = ("bare", "pair", "pair-reliable", "no-dds", "plant", "experiment")
+CASES = ("bare", "pair", "pair-reliable", "no-dds", "plant", "experiment", "external")
 LABELS = {"bare": "bare loop alone", "pair": "bare pair, best effort depth 1",
           "pair-reliable": "bare pair, reliable depth 100", "no-dds": "project loop, no DDS",
-          "plant": "project plant alone", "experiment": "project plant + controller"}
+          "plant": "project plant alone", "experiment": "project plant + controller",
+          "external": "plant + external_controller.py"}
 KEYS = ("ticks_per_s", "lateness_p50_s", "lateness_p99_s", "lateness_max_s", "late_share", "answered_share",
         "command_age_p50_ticks", "command_age_p99_ticks")
 MATCH_TIMEOUT_S = 30.0
 PIN = True   # the bare loop pinned as the project's loop is (--no-pin: neither is)
+PROFILE = Path(__file__).resolve().parent.parent / "amb_plant" / "nodes" / "fastdds.xml"   # the nodes' DDS profile
 
 
 def qos(kind: str):
@@ -360,12 +362,49 @@ def loop_without_dds(seconds: float) -> dict:
     return check_summary(run.summary())
 
 
-def experiment(seconds: float) -> dict:
+def experiment(seconds: float, controller: str | None = None) -> dict:
+    """The project's plant and controller (``controller``: a command line instead of ours), the plant's loop
+    timed call by call (plant parameter probe_path): the summary's figures plus ``probe`` (the overruns by
+    call, amb_plant.tick_probe.overruns) and ``controller_cpu`` (our controller's own report)."""
     from amb_plant import Config
+    from amb_plant import tick_probe
     from amb_plant.nodes.experiment import run_experiment
 
     cfg = Config.load(None, [f"sim.duration={seconds}", f"sim.window={min(0.1, seconds)}"])
-    return check_summary(run_experiment(cfg, "realtime", plant_params=None if PIN else {"cpu": -1}))
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "probe.npz"
+        own = {"probe_path": str(path), **({} if PIN else {"cpu": -1})}
+        summary = run_experiment(cfg, "realtime", plant_params=own, controller=controller)
+        probe = tick_probe.load(path)
+    out = check_summary(summary)
+    out["probe"] = tick_probe.overruns(probe, PERIOD_S)
+    out["calls"] = {name: np.percentile(probe["calls"][:, j], (50, 99)) for j, name in enumerate(tick_probe.CALLS)}
+    out["controller_cpu"] = summary.get("controller_report") or {}
+    return out
+
+
+def external(seconds: float) -> dict:
+    """``experiment`` with examples/external_controller.py (a plain rclpy executor callback) as the controller."""
+    script = Path(__file__).resolve().parent.parent / "examples" / "external_controller.py"
+    return experiment(seconds, f"{sys.executable} {script} --ros-args -p realtime:=true")
+
+
+def breakdown(label: str, r: dict) -> list[str]:
+    """Where the plant loop's overruns went (ticks whose calls took longer than the period), and the
+    controller's CPU."""
+    if not isinstance(r, dict) or "probe" not in r:
+        return []
+    p = r["probe"]
+    calls = ", ".join(f"{name} {p50 * 1e6:.0f}/{p99 * 1e6:.0f}" for name, (p50, p99) in r["calls"].items())
+    lost = ", ".join(f"{name} {p[name][0]} ({p[name][1] * 1e3:.1f} ms)" for name in r["calls"])
+    cpu = r["controller_cpu"]
+    lines = [f"  {label}: calls p50/p99 [us]: {calls}",
+             f"    {p['overrun_ticks']} ticks overran the period; by longest call: {lost}; of them the loop's thread "
+             f"blocked on {p['blocked_ticks']}, preempted on {p['preempted_ticks']}"]
+    if cpu.get("cpu_share") is not None:
+        lines.append(f"    our controller: {cpu['cpu_per_answer_us']:.0f} us CPU per answer, "
+                     f"{cpu['cpu_share']:.2f} of a core, {cpu['samples']} samples answered")
+    return lines
 
 
 def fmt(value, scale: float = 1.0, digits: int = 0) -> str:
@@ -382,27 +421,42 @@ def row(label: str, r: dict | str) -> str:
             + (f"  (summary lacks {', '.join(r['lacks'])})" if r.get("lacks") else ""))
 
 
+def median(runs: list) -> dict | str:
+    """The median of each figure over a case's runs (a failed run's reason if none succeeded)."""
+    good = [r for r in runs if isinstance(r, dict)]
+    if not good:
+        return runs[-1]
+    out = {}
+    for k in KEYS:
+        values = [r[k] for r in good if r.get(k) is not None]
+        out[k] = float(np.median(values)) if values else None
+    return out
+
+
 def targets(results: dict, seconds: float) -> list[str]:
-    lines = ["targets (figures from this run):"]
+    lines = ["targets (medians of this run's rounds):"]
     plant = results.get("plant")
     if isinstance(plant, dict):
         over = "" if seconds >= 10 else f" (this run {seconds:g} s: the target is over 10 s)"
         lines.append(f"  plant alone: {fmt(plant['ticks_per_s'])} ticks/s (target >= 9900){over}; "
                      f"lateness p99 {fmt(plant['lateness_p99_s'], 1e6, 1)} us (target < 100); "
                      f"late {fmt(plant['late_share'], 100, 3)} % (target < 0.1)")
-    else:
-        lines.append("  plant alone: n/a (case " + ("failed" if plant else "not run") + ")")
-    exp, pair = results.get("experiment"), results.get("pair")
-    if isinstance(exp, dict) and isinstance(pair, dict):
-        def ratio(key):
+    pair = results.get("pair")
+    for case in ("experiment", "external"):
+        exp = results.get(case)
+        if case not in results:
+            continue
+        if not (isinstance(exp, dict) and isinstance(pair, dict)):
+            missing = [LABELS[c] for c, r in ((case, exp), ("pair", pair)) if not isinstance(r, dict)]
+            lines.append(f"  {LABELS[case]} against the bare pair: n/a (no figures for {', '.join(missing)})")
+            continue
+
+        def ratio(key, exp=exp):
             a, b = exp[key], pair[key]
             return "n/a" if a is None or not b else f"{a / b:.2f}"
-        lines.append(f"  plant/bare answered {ratio('answered_share')} (target >= 0.8); "
-                     f"plant/bare command age p50 {ratio('command_age_p50_ticks')} (target <= 1.25)"
-                     f"  [bare = '{LABELS['pair']}']")
-    else:
-        missing = [LABELS[c] for c, r in (("experiment", exp), ("pair", pair)) if not isinstance(r, dict)]
-        lines.append(f"  plant + controller against the bare pair: n/a (no figures for {', '.join(missing)})")
+        lines.append(f"  {LABELS[case]} / bare pair: late share {ratio('late_share')} (target <= 2), lateness p99 "
+                     f"{ratio('lateness_p99_s')} (target <= 2), answered {ratio('answered_share')} (target >= 0.8), "
+                     f"command age p50 {ratio('command_age_p50_ticks')} (target <= 1.25)")
     return lines
 
 
@@ -410,11 +464,15 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=10.0, help="wall seconds (= logical seconds) per case")
     ap.add_argument("--cases", default=",".join(CASES), help=f"comma-separated subset of {','.join(CASES)}")
+    ap.add_argument("--rounds", type=int, default=1, help="run the cases this many times in turn (alternating); "
+                    "the targets are checked on the medians")
     ap.add_argument("--no-pin", action="store_true", help="pin neither the bare loop nor the project's plant loop "
                     "to a CPU of its own (by default both are, as amb experiment does in realtime)")
     ap.add_argument("--bare-controller", choices=("best-effort", "reliable"), help=argparse.SUPPRESS)
     args = ap.parse_args()
-    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    if not os.environ.get("FASTRTPS_DEFAULT_PROFILES_FILE"):    # every case on the profile the nodes load
+        os.environ["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(PROFILE)
+        os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SUBNET"   # the profile keeps discovery on loopback
     os.environ.setdefault("ROS_DOMAIN_ID", str(random.randint(101, 200)))
     if args.bare_controller:
         bare_controller(args.bare_controller)
@@ -427,25 +485,36 @@ def main() -> None:
         ap.error(f"--cases: unknown {', '.join(unknown)}; allowed {', '.join(CASES)}")
     if args.seconds <= 0:
         ap.error("--seconds: allowed > 0")
+    if args.rounds < 1:
+        ap.error("--rounds: allowed >= 1")
     run = {"bare": lambda s: bare_loop(s), "pair": lambda s: bare_loop(s, "best-effort"),
            "pair-reliable": lambda s: bare_loop(s, "reliable"), "no-dds": loop_without_dds, "plant": plant_alone,
-           "experiment": experiment}
+           "experiment": experiment, "external": external}
     load = " ".join(f"{x:.2f}" for x in os.getloadavg())
-    print(f"realtime bench at {RATE_HZ / 1000:g} kHz, {args.seconds:g} s per case; cpu_count {os.cpu_count()}, "
-          f"load average {load}; ROS_DOMAIN_ID {os.environ['ROS_DOMAIN_ID']}, "
-          f"RMW {os.environ.get('RMW_IMPLEMENTATION') or 'default'}", flush=True)
-    print(f"{'case':<31} {'ticks/s':>8} {'late p50':>9} {'p99 [us]':>9} {'max [us]':>10} {'late %':>7}"
-          f" {'answered':>9} {'age p50':>8} {'p99 [tk]':>8}", flush=True)
-    results = {}
-    for case in CASES:              # in the documented order, whatever the order given
-        if case not in cases:
-            continue
-        try:
-            results[case] = run[case](args.seconds)
-        except Exception as exc:    # report and go on: a benchmark, not a test
-            results[case] = " ".join(f"{type(exc).__name__}: {exc}".split())
-        print(row(LABELS[case], results[case]), flush=True)
-    print("\n".join(targets(results, args.seconds)))
+    print(f"realtime bench at {RATE_HZ / 1000:g} kHz, {args.seconds:g} s per case, {args.rounds} round(s); cpu_count "
+          f"{os.cpu_count()}, load average {load}; ROS_DOMAIN_ID {os.environ['ROS_DOMAIN_ID']}, "
+          f"RMW {os.environ.get('RMW_IMPLEMENTATION') or 'default'}, "
+          f"profile {os.environ['FASTRTPS_DEFAULT_PROFILES_FILE']}", flush=True)
+    header = (f"{'case':<31} {'ticks/s':>8} {'late p50':>9} {'p99 [us]':>9} {'max [us]':>10} {'late %':>7}"
+              f" {'answered':>9} {'age p50':>8} {'p99 [tk]':>8}")
+    print(header, flush=True)
+    results: dict = {c: [] for c in CASES if c in cases}    # in the documented order, whatever the order given
+    for _ in range(args.rounds):
+        for case in results:
+            try:
+                r = run[case](args.seconds)
+            except Exception as exc:    # report and go on: a benchmark, not a test
+                r = " ".join(f"{type(exc).__name__}: {exc}".split())
+            results[case].append(r)
+            print(row(LABELS[case], r), flush=True)
+            for line in breakdown(LABELS[case], r):
+                print(line, flush=True)
+    medians = {case: median(runs) for case, runs in results.items()}
+    if args.rounds > 1:
+        print(f"\nmedians over {args.rounds} rounds:\n{header}")
+        for case, r in medians.items():
+            print(row(LABELS[case], r))
+    print("\n".join(targets(medians, args.seconds)))
 
 
 if __name__ == "__main__":

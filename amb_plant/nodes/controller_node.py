@@ -30,6 +30,7 @@ from amb_controller import laws
 from .. import interface as I
 from ..cdr import CdrError, Vector3StampedEncoder, decode_joint_state
 from ..frames import phase_lag_deg
+from ..jsonio import dumps
 from .parameters import NodeParam, NodeParameters
 from .poller import Poller
 from .runtime import COMMAND_OUT, SENSOR_IN, Diagnostics, run_node, running
@@ -38,6 +39,8 @@ OWN = (
     NodeParam("mode", "lockstep", "", "the plant's sync mode: sets the QoS of amb/sensor and amb/command",
               choices=("lockstep", "realtime"), read_only=True),
     NodeParam("diagnostics_period", 1.0, "s", "wall time between /diagnostics messages", lo=0.01, hi=3600.0),
+    NodeParam("summary_path", "", "", "write the controller's counts and CPU use as JSON here when it ends "
+              "(empty = do not)"),
 )
 IDLE = 0.01  # s: longest wait for a sample; then every service is polled (and a stop request seen)
 
@@ -64,6 +67,8 @@ class ControllerNode(Node):
         self.updates_seen = 0
         self.counts = {"samples": 0, "rejected_samples": 0, "resets": 0, "repeats": 0, "retunes": 0}
         self.last_report = (time.perf_counter(), 0)
+        self.cpu = CpuMeter()
+        self.finished = False
 
     def _on_parameters(self, names: set) -> None:
         cfg = self.params.config
@@ -97,7 +102,21 @@ class ControllerNode(Node):
                 next_diag = now + self.params.values["diagnostics_period"]
 
     def finish(self, reason: str) -> None:
-        self.get_logger().info(f"controller {reason}: " + ", ".join(f"{k} {v}" for k, v in self.counts.items()))
+        """Log the counts and the CPU use; write them to summary_path (if set). Idempotent."""
+        if self.finished:
+            return
+        self.finished = True
+        report = {**self.counts, **self.cpu.report(self.counts["samples"] + self.counts["repeats"]),
+                  "law": self.params.config["controller.law"], "end": reason}
+        self.get_logger().info(f"controller {reason}: " + ", ".join(f"{k} {v:.4g}" if isinstance(v, float) else
+                                                                     f"{k} {v}" for k, v in report.items()))
+        path = self.params.values["summary_path"]
+        if path:
+            try:
+                with open(path, "w") as f:
+                    f.write(dumps(report))
+            except OSError as exc:
+                self.get_logger().error(f"summary_path {path!r} cannot be written: {exc}")
 
     def _on_sample(self, data: bytes) -> None:
         """A raw amb/sensor message: decoded, validated, answered."""
@@ -115,6 +134,7 @@ class ControllerNode(Node):
                 self.get_logger().warning(f"rejected sensor message (names {list(names)}, values "
                                           f"{list(position)}): need finite {', '.join(I.SENSOR_JOINTS)}")
             return
+        self.cpu.start()
         if ns == self.last_ns:
             self.counts["repeats"] += 1
         else:
@@ -167,7 +187,8 @@ class ControllerNode(Node):
         now, answered = time.perf_counter(), self.counts["samples"] + self.counts["repeats"]
         t0, n0 = self.last_report
         self.last_report = (now, answered)
-        values = {**self.counts, "answers_per_s": (answered - n0) / (now - t0), "law": law}
+        values = {**self.counts, "answers_per_s": (answered - n0) / (now - t0), "law": law,
+                  **self.cpu.report(answered)}
         if h is not None:
             values.update({"harmonic": h.enabled, "harmonic_u_V": abs(h.u), "synchronous_amplitude_m": abs(h.estimate)})
         self.diagnostics.publish("OK", law + (" + harmonic" if h is not None and h.enabled else ""), values)
@@ -175,6 +196,26 @@ class ControllerNode(Node):
     def destroy_node(self) -> None:
         self.poller.close()
         super().destroy_node()
+
+
+class CpuMeter:
+    """The process's CPU time [s] (all its threads: the loop and the DDS threads) from the first sample on:
+    ``report(answers)`` gives ``cpu_share`` (CPU seconds per wall second, 1 = one core) and
+    ``cpu_per_answer_us`` (CPU per answer sent [us])."""
+
+    def __init__(self):
+        self.origin: tuple[float, float] | None = None
+
+    def start(self) -> None:
+        if self.origin is None:
+            self.origin = (time.perf_counter(), time.process_time())
+
+    def report(self, answers: int) -> dict:
+        if self.origin is None:
+            return {"cpu_share": None, "cpu_per_answer_us": None}
+        wall, cpu = time.perf_counter() - self.origin[0], time.process_time() - self.origin[1]
+        return {"cpu_share": cpu / wall if wall > 0 else None,
+                "cpu_per_answer_us": 1e6 * cpu / answers if answers else None}
 
 
 def main(args: list[str] | None = None) -> int:

@@ -26,6 +26,7 @@ from pathlib import Path
 import yaml
 
 from .. import interface as I
+from . import dds_profile
 from ..bag import STORAGES, BagError
 from ..cli_options import warn
 from ..exitcodes import CONTROLLER_LOST, FAILED
@@ -35,6 +36,7 @@ from ..runners import MODES
 
 STOP_WAIT = 10.0  # s to wait for a process to end after SIGINT before SIGKILL
 POLL = 0.2        # s between looks at the processes
+DDS_PRIORITY = 10 # realtime: SCHED_FIFO priority of the plant's DDS threads (plant parameter dds_priority)
 _RUNS = itertools.count()
 
 
@@ -135,12 +137,15 @@ def run_experiment(cfg: Config, mode: str = "lockstep", plant_params: dict | Non
         recording = {"bag": str(bag), "bag_storage": storage, "bag_force": force}
     env = dict(os.environ)
     env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    dds_profile.configure(env)      # the controller too, ours or not: DDS on loopback unless opened
     with tempfile.TemporaryDirectory(prefix="amb_experiment_", dir=workdir) as tmp:
         tmp = Path(tmp)
         summary_path = tmp / "summary.json"
         own = {"mode": mode, "exit_at_end": True, "summary_path": str(summary_path), "diagnostics_period": 0.5,
-               **recording, **({"cpu": loop_cpu()} if mode == "realtime" else {}), **(plant_params or {})}
-        params = params_file(cfg, own, tmp / "params.yaml", {"mode": mode} if mode != "internal" else None)
+               **recording, **(realtime_scheduling() if mode == "realtime" else {}), **(plant_params or {})}
+        report_path = tmp / "controller.json"      # our controller's counts and CPU use
+        params = params_file(cfg, own, tmp / "params.yaml",
+                             {"mode": mode, "summary_path": str(report_path)} if mode != "internal" else None)
         logs = {n: open(tmp / f"{n}.log", "w+") for n in ("plant", "controller")}
         procs: dict[str, subprocess.Popen] = {}
         previous = {sig: signal.signal(sig, _interrupt) for sig in (signal.SIGTERM, signal.SIGHUP)}
@@ -181,6 +186,8 @@ def run_experiment(cfg: Config, mode: str = "lockstep", plant_params: dict | Non
                                   f"{tails['plant']}")
         summary = json.loads(summary_path.read_text())
         summary["namespace"] = ns
+        if report_path.is_file():
+            summary["controller_report"] = json.loads(report_path.read_text())
         if mode != "internal":
             summary["controller_law"] = (f"external: {controller}" if command else "external" if no_controller
                                          else controller_label(cfg))
@@ -192,6 +199,12 @@ def run_experiment(cfg: Config, mode: str = "lockstep", plant_params: dict | Non
             tail = tails["controller"].strip().splitlines()[-1:] or ["(no output)"]
             summary["controller_log_tail"] = tail[0]
         return summary
+
+
+def realtime_scheduling() -> dict:
+    """The plant parameters ``amb experiment`` gives a realtime run: the loop on a CPU of its own (loop_cpu) and
+    the plant's DDS threads SCHED_FIFO DDS_PRIORITY where permitted (the controller runs beside them)."""
+    return {"cpu": loop_cpu(), "dds_priority": DDS_PRIORITY}
 
 
 def loop_cpu() -> int:
@@ -253,6 +266,7 @@ class _DiagnosticsWatcher:
         from diagnostic_msgs.msg import DiagnosticArray
         from rclpy.executors import SingleThreadedExecutor
 
+        dds_profile.configure()
         self.context = rclpy.Context()
         rclpy.init(context=self.context, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
         self.node = rclpy.create_node("amb_experiment", context=self.context)

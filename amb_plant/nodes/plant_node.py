@@ -34,6 +34,7 @@ from ..bag import bag_topic
 from ..plant_run import PlantRun
 from ..runners import Settings, build
 from ..simulator import compiled_pid, controller_label
+from ..tick_probe import TickProbe
 from ..timing import Thresholds
 from .parameters import NodeParameters
 from .plant_commands import CommandIntake
@@ -138,7 +139,8 @@ class PlantNode(LifecycleNode):
         self._open_bag()
         self.run_, self.port.run = run, run
         self._apply_settings()
-        self.runner = build(self.mode, run, self.port, self.settings, self.get_logger())
+        probe = TickProbe() if self.mode == "realtime" and v["probe_path"] else None
+        self.runner = build(self.mode, run, self.port, self.settings, self.get_logger(), probe)
         self.reported = False
         self.reset_requested = False
         self.waiting = self.mode != "internal" and v["wait_for_controller"]
@@ -241,7 +243,7 @@ class PlantNode(LifecycleNode):
         self.ticking = True
         if self.mode == "realtime" and not self.scheduling:
             v = self.params.values
-            self.scheduling = schedule(v["cpu"], v["fifo_priority"], self.get_logger())
+            self.scheduling = schedule(v["cpu"], v["fifo_priority"], self.get_logger(), v["dds_priority"])
         gc.collect()
         gc.freeze()
         gc.disable()
@@ -285,6 +287,12 @@ class PlantNode(LifecycleNode):
         if self.recorder is not None:
             self.report.bag_stats = self.recorder.stats()
             self._close_bag()
+        probe = getattr(self.runner, "probe", None)
+        if probe is not None:
+            try:
+                probe.save(self.params.values["probe_path"])
+            except OSError as exc:
+                self.get_logger().error(f"probe_path {self.params.values['probe_path']!r} cannot be written: {exc}")
         self.report.final()
 
     def destroy_node(self) -> None:

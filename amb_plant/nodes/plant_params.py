@@ -41,6 +41,11 @@ OWN = (
     NodeParam("cpu", -1, "", "realtime: pin the loop's thread to this CPU (-1: do not)", lo=-1, hi=4095),
     NodeParam("fifo_priority", 0, "", "realtime: run the loop SCHED_FIFO at this priority if the OS permits "
               "(0: do not)", lo=0, hi=99),
+    NodeParam("dds_priority", 0, "", "realtime, with cpu: run the plant's other threads (DDS reception and events) "
+              "SCHED_FIFO at this priority if the OS permits, so that a busy controller on their CPU does not hold "
+              "them up while the loop waits for them (0: do not)", lo=0, hi=99),
+    NodeParam("probe_path", "", "", "realtime: write each tick's lateness and the wall time of the loop's calls "
+              "to this .npz at the end of the run (amb_plant.tick_probe; empty = do not)"),
     NodeParam("bag", "", "", "record every plant and controller topic to this rosbag2 directory (empty = do not); "
               "after ~/reset the next run goes to <bag>_1, <bag>_2, ...", read_only=True),
     NodeParam("bag_storage", "mcap", "", "rosbag2 storage of the recording", choices=("mcap", "sqlite3"),

@@ -20,6 +20,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.executors import ExternalShutdownException
 from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy
 
+from . import dds_profile
 from ..cdr import DiagnosticsEncoder
 from ..cli_options import error
 from ..exitcodes import BAD_INPUT, FAILED, OK
@@ -71,28 +72,45 @@ class Diagnostics:
         self.send(self.encode(level, message, values))
 
 
-def pin_loop(cpu: int) -> str:
+def pin_loop(cpu: int, dds_priority: int = 0) -> list[str]:
     """The calling thread (the loop) on ``cpu`` alone; the process's other threads (DDS, logging) on the
-    other CPUs, so that they do not preempt the loop. Returns what was done."""
+    other CPUs, so that they do not preempt the loop, and at SCHED_FIFO ``dds_priority`` (0: not), so that
+    the controller's process on those CPUs does not hold up a DDS thread the loop is waiting for. Returns
+    what was done, one line each (a refusal in plain words)."""
     others = os.sched_getaffinity(0) - {cpu}
     me = threading.get_native_id()
-    if others:
-        for task in os.listdir("/proc/self/task"):
-            if int(task) != me:
-                with contextlib.suppress(OSError):     # a thread may have ended meanwhile
-                    os.sched_setaffinity(int(task), others)
+    refused = None
+    for task in (int(t) for t in os.listdir("/proc/self/task")):
+        if task == me:
+            continue
+        with contextlib.suppress(ProcessLookupError):     # a thread may have ended meanwhile
+            if others:
+                os.sched_setaffinity(task, others)
+            if dds_priority and refused is None:
+                try:
+                    os.sched_setscheduler(task, os.SCHED_FIFO, os.sched_param(dds_priority))
+                except PermissionError as exc:
+                    refused = exc.strerror
     os.sched_setaffinity(0, {cpu})
-    return f"loop on CPU {cpu}, other threads on {sorted(others)}"
+    out = [f"loop on CPU {cpu}, other threads on {sorted(others)}"]
+    if dds_priority:
+        out.append(f"other threads SCHED_FIFO {dds_priority}" if refused is None else
+                   f"other threads not SCHED_FIFO {dds_priority} ({refused}; needs CAP_SYS_NICE or an rtprio limit): "
+                   "they wait behind the controller when it is busy")
+    return out
 
 
-def schedule(cpu: int, fifo_priority: int, log) -> dict:
-    """The calling thread on ``cpu`` alone (pin_loop; -1: not pinned) and SCHED_FIFO at ``fifo_priority``
-    (0: not), as far as the OS permits; what was done is logged and returned (the summary's
-    ``scheduling``), a refusal in plain words."""
+def schedule(cpu: int, fifo_priority: int, log, dds_priority: int = 0) -> dict:
+    """The calling thread on ``cpu`` alone and the others at SCHED_FIFO ``dds_priority`` (pin_loop; cpu -1:
+    neither) and the calling thread SCHED_FIFO at ``fifo_priority`` (0: not), as far as the OS permits;
+    what was done is logged and returned (the summary's ``scheduling``), a refusal in plain words."""
     out: dict = {}
     if cpu >= 0:
         try:
-            out["cpu"] = pin_loop(cpu)
+            lines = pin_loop(cpu, dds_priority)
+            out["cpu"] = lines[0]
+            if len(lines) > 1:
+                out["dds_threads"] = lines[1]
         except OSError as exc:
             out["cpu"] = f"not pinned to CPU {cpu}: {exc.strerror}"
     if fifo_priority:
@@ -144,11 +162,17 @@ def run_node(node_class, args: list[str] | None = None) -> int:
     faulthandler.enable()      # a crash in native code (rcl, DDS) leaves the Python stack in the log
     for sig in STOP_SIGNALS:
         signal.signal(sig, lambda signum, frame: STOP.set())
+    try:
+        dds = dds_profile.configure()
+    except dds_profile.DdsProfileError as exc:
+        error(str(exc))
+        return BAD_INPUT
     rclpy.init(args=args, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
     node = None
     code = OK
     try:
         node = node_class()
+        node.get_logger().info(dds)
         node.run()
         if getattr(node, "failed", ""):
             code = FAILED

@@ -15,14 +15,15 @@ from .port import Log, Port, Settings
 MODES = ("lockstep", "realtime", "internal")
 
 
-def build(mode: str, run, port: Port, settings: Settings, log: Log):
-    """The runner of sync mode ``mode`` (one of MODES) over ``run`` (amb_plant.plant_run.PlantRun)."""
+def build(mode: str, run, port: Port, settings: Settings, log: Log, probe=None):
+    """The runner of sync mode ``mode`` (one of MODES) over ``run`` (amb_plant.plant_run.PlantRun); realtime
+    times its ticks' calls into ``probe`` (amb_plant.tick_probe.TickProbe) if given."""
     if mode == "lockstep":
         from .lockstep import Lockstep
         return Lockstep(run, port, settings, log)
     if mode == "realtime":
         from .realtime import Realtime
-        return Realtime(run, port, settings, log)
+        return Realtime(run, port, settings, log, probe)
     if mode == "internal":
         from .internal import Internal
         return Internal(run, port, settings, log)

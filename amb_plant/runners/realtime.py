@@ -8,7 +8,8 @@ that is behind has no slack: it then serves once every STARVE_LIMIT s of wall ti
 critical path (that tick is later by the call it serves), so that a call is answered late rather than
 never. (t0, k0) are taken when ticking starts or resumes, so start-up and pauses are not counted as
 lateness. The controller counts as lost after ``command_timeout`` s of wall time without a valid command
-(commands.CommandProtocol.newest); the policy ``stop`` then ends the run.
+(commands.CommandProtocol.newest); the policy ``stop`` then ends the run. With a ``probe``
+(amb_plant.tick_probe.TickProbe) each tick's calls are timed.
 """
 
 from __future__ import annotations
@@ -21,8 +22,9 @@ STARVE_LIMIT = 0.01    # s: the longest a loop that is behind goes without servi
 
 
 class Realtime:
-    def __init__(self, run, port: Port, settings: Settings, log: Log):
+    def __init__(self, run, port: Port, settings: Settings, log: Log, probe=None):
         self.run, self.port, self.settings, self.log = run, port, settings, log
+        self.probe = probe
         self.windows = Windows(settings.contact_decimation, run.n)
         self.period = 1.0 / run.rate
         self.origin = (0.0, 0)
@@ -47,20 +49,25 @@ class Realtime:
         t0, k0 = self.origin
         due = t0 + (k - k0) * self.period
         now = clock()
+        serve = 0.0                     # the longest slack call of this wait [s]
         while now < due:
             if due - now > SERVE_MARGIN:
                 port.serve()
-                self.served = now
+                self.served, now = now, clock()
+                serve = max(serve, now - self.served)
             now = clock()
         if now - self.served > STARVE_LIMIT:
             port.serve()
-            self.served = now = clock()
+            self.served, now = now, clock()
+            serve = max(serve, now - self.served)
         lateness = now - due
         row = run.begin_tick()
         _, x, y = run.measure()
         port.send_sample(k, x, y)
         p.published(k)
+        t_sample = clock()
         port.drain()
+        t_drain = clock()
         if p.valid != self.last_valid[0]:
             self.last_valid = (p.valid, now)
         p.policy = self.settings.timeout_policy
@@ -77,8 +84,12 @@ class Realtime:
         age = p.age(k)
         run.timing.tick(lateness, age)
         run.end_tick(row, command)
+        t_physics = clock()
         port.outputs(k, row)
         w = self.windows.add(k, row)
         if w is not None:
             port.contact(w.first, w.row, w.peak, w.share)
-        run.wall = clock() - self.started
+        end = clock()
+        run.wall = end - self.started
+        if self.probe is not None:
+            self.probe.tick(lateness, serve, t_sample - now, t_drain - t_sample, t_physics - t_drain, end - t_physics)

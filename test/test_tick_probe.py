@@ -1,0 +1,73 @@
+"""Where the realtime loop's time goes (amb_plant.tick_probe): the attribution on hand-made ticks, and the
+realtime runner timing its calls against a fake clock whose costs are known."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from amb_plant import Config
+from amb_plant import tick_probe as tp
+from amb_plant.plant_run import PlantRun
+from amb_plant.runners import Settings, build
+from test_runners import CASE, Clock, Log, Port
+
+
+def test_overruns_are_charged_to_the_longest_call():
+    """Three ticks at 100 us: one within its period, one 250 us in drain, one 130 us in physics (305 and
+    165 us in all)."""
+    calls = np.array([[0, 20e-6, 10e-6, 30e-6, 5e-6],
+                      [0, 20e-6, 250e-6, 30e-6, 5e-6],
+                      [0, 20e-6, 10e-6, 130e-6, 5e-6]], np.float32)
+    probe = {"calls": calls, "lateness": np.zeros(3, np.float32), "switches": np.array([[0, 0], [1, 0], [0, 2]])}
+    out = tp.overruns(probe, 100e-6)
+    assert out["overrun_ticks"] == 2 and out["blocked_ticks"] == 1 and out["preempted_ticks"] == 1
+    assert out["drain"][0] == 1 and out["drain"][1] == pytest.approx(205e-6, rel=1e-5)
+    assert out["physics"][0] == 1 and out["physics"][1] == pytest.approx(65e-6, rel=1e-5)
+    assert out["sample"] == (0, 0.0)
+
+
+def test_the_runner_times_a_slow_publish_where_it_happened(tmp_path):
+    """A 300 us stall while sample 50 goes out (the fake clock's 2 us per read otherwise): the probe charges it
+    to ``sample`` of tick 50, and tick 51 starts about 200 us late (300 us of work in a 100 us period)."""
+    cfg = Config.load(None, CASE)
+    run = PlantRun(cfg, "realtime")
+    clock = Clock()
+    port = Port(run, clock, delay=lambda k: 1, cost=lambda k: 300e-6 if k == 50 else 0.0)
+    probe = tp.TickProbe(capacity=1000)
+    runner = build("realtime", run, port, Settings(clock=clock, command_timeout=0.5), Log(), probe)
+    runner.start()
+    while not run.finished:
+        runner.step()
+    assert probe.count == run.n
+    path = tmp_path / "probe.npz"
+    probe.save(path)
+    got = tp.load(path)
+    sample = got["calls"][:, tp.CALLS.index("sample")]
+    assert sample[50] == pytest.approx(300e-6, abs=20e-6) and np.all(np.delete(sample, 50) < 30e-6)
+    assert got["lateness"][51] == pytest.approx(200e-6, abs=40e-6) and got["lateness"][49] < 10e-6
+    over = tp.overruns(got, 1 / run.rate)
+    assert over["sample"][0] == 1 and over["overrun_ticks"] == 1
+
+
+def test_pin_loop_puts_the_other_threads_at_the_dds_priority_or_says_why_not():
+    """In a child process (the test's own threads stay as they are): a sleeping thread beside the loop."""
+    code = """
+import os, threading, time
+from amb_plant.nodes.runtime import pin_loop
+t = threading.Thread(target=time.sleep, args=(5,), daemon=True); t.start(); time.sleep(0.1)
+cpu = sorted(os.sched_getaffinity(0))[-1]
+lines = pin_loop(cpu, dds_priority=7)
+policy = os.sched_getscheduler(t.native_id)
+print(policy == os.SCHED_FIFO, os.sched_getaffinity(0) == {cpu}, lines[-1])
+"""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    fifo, pinned, line = out.stdout.split(" ", 2)
+    assert pinned == "True"
+    if fifo == "True":
+        assert line.strip() == "other threads SCHED_FIFO 7"
+    else:
+        assert line.startswith("other threads not SCHED_FIFO 7 (") and "CAP_SYS_NICE" in line
