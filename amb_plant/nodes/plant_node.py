@@ -282,6 +282,7 @@ class PlantNode(LifecycleNode):
         if run is None or self.reported:
             return
         self.reported = True
+        self._stop_ticking()      # the realtime runner sends the messages still waiting for slack
         run.end(reason)
         self.failed = self.failed or run.failed
         if self.recorder is not None:

@@ -99,15 +99,9 @@ class RosPort:
         ns = I.stamp_ns(k, run.rate)
         position, velocity = messages.sensor_fields(k, run.rate, run.cfg["Omega"], x, y)
         data = self.enc_sensor.encode(ns, position, velocity)
-        self.pub_sensor.publish(data)        # first: the controller's answer is the critical path
-        rec = self.recorder
-        if k % self.every.clock == 0:
-            clock = self.enc_clock.encode(ns)
-            self.pub_clock.publish(clock)
-            if rec is not None:
-                rec.write(I.CLOCK, ns, clock)
-        if rec is not None:
-            rec.write(I.SENSOR, ns, data)
+        self.pub_sensor.publish(data)        # the controller's answer is the critical path
+        if self.recorder is not None:
+            self.recorder.write(I.SENSOR, ns, data)
 
     def contact(self, k: int, row, peak: float, share: float) -> None:
         ns = I.stamp_ns(k, self.run.rate)
@@ -118,6 +112,11 @@ class RosPort:
 
     def outputs(self, k: int, row) -> None:
         run, rec = self.run, self.recorder
+        if k % self.every.clock == 0:
+            clock = self.enc_clock.encode(I.stamp_ns(k, run.rate))
+            self.pub_clock.publish(clock)
+            if rec is not None:
+                rec.write(I.CLOCK, I.stamp_ns(k, run.rate), clock)
         if k % self.every.state == 0:
             ns = I.stamp_ns(k, run.rate)
             position, velocity = messages.state_fields(row)

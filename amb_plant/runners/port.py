@@ -21,11 +21,11 @@ class Port(Protocol):
         """Hand every command received so far to the run's command protocol (non-blocking)."""
 
     def send_sample(self, k: int, x: float, y: float) -> None:
-        """Publish sample k: the sensor reading x, y [m] (and /clock when due)."""
+        """Publish sample k: the sensor reading x, y [m]."""
 
     def outputs(self, k: int, row: np.ndarray) -> None:
-        """Tick k is done (``row``: its record, layout.REC_COLUMNS): amb/state and amb/flash_temperature
-        when due (the port's decimation)."""
+        """Tick k is done (``row``: its record, layout.REC_COLUMNS): /clock (t_k), amb/state and
+        amb/flash_temperature when due (the port's decimation)."""
 
     def contact(self, k: int, row: np.ndarray, peak: float, share: float) -> None:
         """amb/contact of the window starting at tick k: f_c of ``row``, ``peak`` [N], contact ``share``."""

@@ -1,24 +1,31 @@
-"""Realtime: tick k starts at its wall-clock due time t0 + (k - k0) / rate and holds the newest valid
-command received (zero-order hold), whatever sample it answers; its age in ticks is measured.
+"""Realtime: tick k starts at its wall-clock due time t0 + (k - k0) / rate and holds the newest valid command
+received (zero-order hold), whatever sample it answers; its age in ticks is measured.
 
-Per tick, on the critical path: sample k goes out, the commands received so far are taken (non-blocking),
-the newest valid one is applied and the physics step runs. Service calls, parameters and the bag's
-hand-off run in the slack before the next due time, a few microseconds at a time (Port.serve). A loop
-that is behind has no slack: it then serves once every STARVE_LIMIT s of wall time anyway, on the
-critical path (that tick is later by the call it serves), so that a call is answered late rather than
-never. (t0, k0) are taken when ticking starts or resumes, so start-up and pauses are not counted as
-lateness. The controller counts as lost after ``command_timeout`` s of wall time without a valid command
-(commands.CommandProtocol.newest); the policy ``stop`` then ends the run. With a ``probe``
+Per tick, on the critical path, only what the closed loop needs: sample k goes out, the commands received so
+far are taken (non-blocking), the newest valid one is applied and the physics step runs. Everything else
+runs in the slack before the next due time, one short step at a time while the next tick is at least
+SERVE_MARGIN away: the tick's other messages (Port.outputs and Port.contact: /clock, amb/state, amb/contact,
+amb/flash_temperature, at most a few ticks late), commands taken as they arrive (so that the take at the
+tick's start finds little), then service calls, parameters and the bag's hand-off (Port.serve). A tick's
+messages wait at most LAG_LIMIT ticks (fewer if the record holds fewer rows): beyond that the oldest goes
+out on the critical path. A loop that is behind has no slack: it then serves once every STARVE_LIMIT s of
+wall time anyway, on the critical path (that tick is later by the call it serves), so that a call is
+answered late rather than never. (t0, k0) are taken when ticking starts or resumes, so start-up and pauses
+are not counted as lateness. The controller counts as lost after ``command_timeout`` s of wall time without
+a valid command (commands.CommandProtocol.newest); the policy ``stop`` then ends the run. With a ``probe``
 (amb_plant.tick_probe.TickProbe) each tick's calls are timed.
 """
 
 from __future__ import annotations
+
+from collections import deque
 
 from .port import Log, Port, Settings
 from .window import Windows
 
 SERVE_MARGIN = 30e-6   # s: slack work only while the next tick is at least this far away
 STARVE_LIMIT = 0.01    # s: the longest a loop that is behind goes without serving
+LAG_LIMIT = 64         # ticks: the most ticks whose messages wait for slack (their rows are in the record)
 
 
 class Realtime:
@@ -31,6 +38,8 @@ class Realtime:
         self.started = 0.0
         self.last_valid = (0, 0.0)      # protocol.valid count and the wall time it last changed
         self.served = 0.0               # wall time of the last Port.serve
+        self.waiting: deque = deque()   # (k, row, window or None) of ticks whose messages are not out yet
+        self.lag_limit = min(LAG_LIMIT, len(run.record.rows) - 2)   # a waiting tick's row is still in the record
 
     def start(self) -> None:
         now = self.settings.clock()
@@ -40,7 +49,23 @@ class Realtime:
         self.served = now
 
     def stop(self) -> None:
-        pass
+        """Ticking pauses or the run ends: every tick's messages go out."""
+        while self.waiting:
+            self._send_one()
+
+    def _send_one(self) -> None:
+        k, row, w = self.waiting.popleft()
+        self.port.outputs(k, row)
+        if w is not None:
+            self.port.contact(w.first, w.row, w.peak, w.share)
+
+    def _slack(self) -> None:
+        """One step of slack work (module doc)."""
+        if self.waiting:
+            self._send_one()
+        else:
+            self.port.drain()
+            self.port.serve()
 
     def step(self) -> None:
         run, port, clock = self.run, self.port, self.settings.clock
@@ -49,10 +74,10 @@ class Realtime:
         t0, k0 = self.origin
         due = t0 + (k - k0) * self.period
         now = clock()
-        serve = 0.0                     # the longest slack call of this wait [s]
+        serve = 0.0                     # the longest slack step of this wait [s]
         while now < due:
             if due - now > SERVE_MARGIN:
-                port.serve()
+                self._slack()
                 self.served, now = now, clock()
                 serve = max(serve, now - self.served)
             now = clock()
@@ -85,10 +110,11 @@ class Realtime:
         run.timing.tick(lateness, age)
         run.end_tick(row, command)
         t_physics = clock()
-        port.outputs(k, row)
-        w = self.windows.add(k, row)
-        if w is not None:
-            port.contact(w.first, w.row, w.peak, w.share)
+        self.waiting.append((k, row, self.windows.add(k, row)))
+        if run.finished:
+            self.stop()
+        elif len(self.waiting) > self.lag_limit:
+            self._send_one()
         end = clock()
         run.wall = end - self.started
         if self.probe is not None:
