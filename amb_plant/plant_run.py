@@ -23,7 +23,7 @@ from .results import RunningRecord, window_outcome
 from .sensor import SensorModel
 from .simulator import schedule_shock, ticks_of
 from .thermal import MaxRiseTable
-from .timing import TickTiming
+from .timing import Thresholds, TickTiming, verdict
 
 _FLASH_KEYS = ("R_r", "R_b", "l_b", "E_r", "E_b", "nu_r", "nu_b", "K_r", "K_b", "kappa_r", "kappa_b", "mu", "Omega",
                "flash.omega_c", "bearing.model")
@@ -154,9 +154,9 @@ class PlantRun:
             "tick": p.tick,
         }
 
-    def summary(self) -> dict:
+    def summary(self, limits: Thresholds | None = None) -> dict:
         """``amb sim``'s summary of the run so far, the tick rate, the command protocol's report, and in
-        realtime the tick timing (amb_plant.timing)."""
+        realtime the tick timing and its verdict against ``limits`` (``timing_verdict``; default Thresholds())."""
         out: dict = {"mode": self.mode, "end": self.end_reason or "running"}
         p = self.plant
         if p.tick:
@@ -169,5 +169,25 @@ class PlantRun:
             out.update(self.protocol.report(self.rate))
         if self.timing is not None:
             out.update(self.timing.summary())
+            out["timing"], out["timing_reasons"], lines = self.timing_verdict(out, limits or Thresholds())
+            if lines:
+                out["warnings"] += lines
         return out
 
+    def timing_verdict(self, summary: dict, limits: Thresholds) -> tuple[str | None, list[str], list[str]]:
+        """Realtime: the verdict on the timing of ``summary`` (timing.verdict; None before the first tick), its
+        reasons, and the summary's warning lines: one per reason, and one saying so when command age and
+        answered share are not judged (no controller answered, or it was lost: a loss is reported on its own)."""
+        if not self.plant.tick:
+            return None, [], []
+        p = self.protocol
+        judged = p.valid > 0 and not p.losses
+        timing, reasons = verdict(rate_hz=self.rate, late_share=summary["late_share"],
+                                  ticks_per_s=summary["ticks_per_s"], delay=self.delay,
+                                  age_p50=summary["command_age_p50_ticks"] if judged else None,
+                                  answered_share=summary["answered_share"] if judged else None, limits=limits)
+        lines = [f"realtime timing {timing}: {reason}" for reason in reasons]
+        if not judged:
+            why = "the controller was lost (controller_losses)" if p.losses else "no controller answered"
+            lines.append(f"realtime timing: command age and answered share not judged: {why}")
+        return timing, reasons, lines

@@ -13,6 +13,29 @@ window into a /diagnostics level against documented thresholds:
   the command age's p99 exceeds ``Thresholds.command_age_ticks`` (more than 1 % of the window's
   commands are older: TickTiming counts them against its ``age_limit``);
 - OK otherwise.
+
+``verdict`` judges a whole run (the plant's summary: ``timing`` and ``timing_reasons``) from its late share,
+tick rate, command age p50 and answered share, against ``Thresholds``. **held**: every value within its
+held limit; **lost**: any value past its lost limit; **degraded** in between. The limits and why:
+
+- late share (ticks started more than one period late) [share of ticks]: held up to ``late_share`` =
+  0.01, the /diagnostics WARN limit (the bare reference pair, plain rclpy, is 0.1-0.64 % late here);
+  lost above ``late_share_lost`` = 0.10: one sample in ten reaches the controller a period or more late,
+  15 x the bare pair's worst (broken runs measured 17 and 74 %);
+- tick rate [ticks/s]: lost below ``KEEP_UP`` x the rate (0.9): the loop cannot keep up, its lateness
+  grows without bound (the /diagnostics ERROR);
+- command age p50 beyond ``controller.delay_samples`` [ticks]: held up to ``age_beyond_delay_warn`` = 1
+  (the bare pair's p50 is 1-2 ticks for a designed delay of 1); lost above ``age_beyond_delay_lost`` = 4:
+  each tick of delay beyond the designed one takes about 200 of the case study's 998 N s/m of damping at
+  its 222 rad/s rigid mode (linearised loop, amb_controller.design), and 5 ticks beyond leave none;
+- answered share (samples whose answer was applied): held from ``answered_share_warn`` = 0.4 (a keep-last-1
+  controller answers about every other sample: the bare pair 52-61 %); lost below ``answered_share_lost``
+  = 0.2: the loop then samples at a fifth of the rate or less, its held command on average 2 ticks older
+  than an answer to every sample (a run measured at 19 % turned the case study's 15 kN rub into a 111 kN
+  whirl).
+
+Command age and answered share are judged only for a run with a controller that answered and was never
+lost (``verdict``'s ``age_p50`` and ``answered_share`` None otherwise): a loss is reported on its own.
 """
 
 from __future__ import annotations
@@ -29,12 +52,25 @@ KEYS = ("lateness_p50_s", "lateness_p99_s", "lateness_max_s", "late_share", "com
         "command_age_p99_ticks")
 
 
+VERDICTS = ("held", "degraded", "lost")
+VERDICT_LEVEL = {"held": "OK", "degraded": "WARN", "lost": "ERROR"}   # a verdict as a /diagnostics level
+
+
 @dataclass(frozen=True)
 class Thresholds:
-    """/diagnostics WARN limits: share of ticks more than one period late; command age p99 [ticks]."""
+    """Timing limits (module doc: what each means, and why this value). /diagnostics WARN: ``late_share``
+    [share of ticks more than one period late], ``command_age_ticks`` [command age p99, ticks]. The run's
+    verdict: ``late_share`` (held) and ``late_share_lost`` [share of ticks]; ``age_beyond_delay_warn`` and
+    ``age_beyond_delay_lost`` [command age p50 minus controller.delay_samples, ticks];
+    ``answered_share_warn`` and ``answered_share_lost`` [share of samples]."""
 
     late_share: float = 0.01
     command_age_ticks: float = 10.0
+    late_share_lost: float = 0.10
+    age_beyond_delay_warn: float = 1.0
+    age_beyond_delay_lost: float = 4.0
+    answered_share_warn: float = 0.4
+    answered_share_lost: float = 0.2
 
 
 class TickTiming:
@@ -146,3 +182,36 @@ def assess(window: dict, rate_hz: float, limits: Thresholds) -> tuple[str, str]:
         reasons.append(f"command age above {limits.command_age_ticks:g} ticks on {100 * old:.2g} % of ticks "
                        f"(p99 above the limit)")
     return ("WARN", "; ".join(reasons)) if reasons else ("OK", "")
+
+
+def verdict(*, rate_hz: float, late_share: float | None, ticks_per_s: float | None, delay: int,
+            age_p50: float | None = None, answered_share: float | None = None,
+            limits: Thresholds = Thresholds()) -> tuple[str, list[str]]:
+    """A run's timing: "held", "degraded" or "lost" (module doc), and one line per limit passed, the lost
+    ones first. ``rate_hz``: the nominal tick rate; ``late_share`` [share of ticks] and ``ticks_per_s`` over
+    the run; ``delay``: controller.delay_samples [ticks]; ``age_p50``: command age p50 [ticks];
+    ``answered_share`` [share of samples]. None: not judged."""
+    lost, degraded = [], []
+    if ticks_per_s is not None and ticks_per_s < KEEP_UP * rate_hz:
+        lost.append(f"the loop could not keep up: {ticks_per_s:.0f} ticks/s of {rate_hz:g} "
+                    f"(lost below {KEEP_UP:g} x)")
+    if late_share is not None:
+        text = f"{100 * late_share:.3g} % of ticks started over a period late"
+        if late_share > limits.late_share_lost:
+            lost.append(f"{text} (lost above {100 * limits.late_share_lost:g} %)")
+        elif late_share > limits.late_share:
+            degraded.append(f"{text} (held up to {100 * limits.late_share:g} %)")
+    if age_p50 is not None:
+        beyond = age_p50 - delay
+        text = f"command age p50 {age_p50:g} ticks, {beyond:g} beyond controller.delay_samples = {delay}"
+        if beyond > limits.age_beyond_delay_lost:
+            lost.append(f"{text} (lost above {limits.age_beyond_delay_lost:g} beyond)")
+        elif beyond > limits.age_beyond_delay_warn:
+            degraded.append(f"{text} (held up to {limits.age_beyond_delay_warn:g} beyond)")
+    if answered_share is not None:
+        text = f"{100 * answered_share:.3g} % of samples answered"
+        if answered_share < limits.answered_share_lost:
+            lost.append(f"{text} (lost below {100 * limits.answered_share_lost:g} %)")
+        elif answered_share < limits.answered_share_warn:
+            degraded.append(f"{text} (held from {100 * limits.answered_share_warn:g} %)")
+    return ("lost" if lost else "degraded" if degraded else "held"), lost + degraded

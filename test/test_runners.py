@@ -209,3 +209,51 @@ def test_timing_window_counts_only_the_ticks_since_the_last_window():
     assert w["old_command_share"] == 4 / 20 and w["beyond_delay_share"] == 18 / 20   # ages 16-19; 2-19
     assert t.window(0.003)["ticks"] == 0
     assert math.isclose(t.summary()["command_age_p50_ticks"], 15.5)    # the ring's last 8: ages 12-19
+
+
+def test_realtime_summary_gives_the_timing_verdict_with_its_reasons():
+    """Each case is made by the fake clock or the fake controller, so its verdict follows from construction:
+    a tick that costs 250 us makes the next one start 150 us late (one late tick per costly tick); answers 3
+    ticks after their sample are 2 ticks beyond the designed delay of 1; a controller answering every 10th
+    sample has 10 % answered, and the commands it leaves held are 1 to 10 ticks old (p50 5: 4 beyond)."""
+    cases = {"on time": ({"delay": lambda k: 1}, "held", []),
+             "every 20th tick slow": ({"delay": lambda k: 1, "cost": lambda k: 250e-6 if k % 20 == 10 else 0.0},
+                                      "degraded", ["ticks started over a period late (held up to 1 %)"]),
+             "every 4th tick slow": ({"delay": lambda k: 1, "cost": lambda k: 250e-6 if k % 4 == 2 else 0.0},
+                                     "lost", ["ticks started over a period late (lost above 10 %)"]),
+             "answers 3 ticks late": ({"delay": lambda k: 3}, "degraded", ["command age p50 3 ticks, 2 beyond"]),
+             "answers every 10th sample": ({"delay": lambda k: 1 if k % 10 == 0 else None}, "lost",
+                                           ["10 % of samples answered (lost below 20 %)",
+                                            "command age p50 5 ticks, 4 beyond"])}
+    late = {"every 20th tick slow": 1 / 20, "every 4th tick slow": 1 / 4}
+    for name, (port_kw, timing, reasons) in cases.items():
+        run, _, _ = drive("realtime", **port_kw)
+        s = run.summary()
+        assert s["timing"] == timing, (name, s["timing_reasons"])
+        if name in late:
+            assert s["late_share"] == pytest.approx(late[name], abs=0.01), name
+        assert len(s["timing_reasons"]) == len(reasons), (name, s["timing_reasons"])
+        for got, want in zip(s["timing_reasons"], reasons):
+            assert want in got, name
+            assert f"realtime timing {timing}: {got}" in s["warnings"], name
+        if not reasons:
+            assert not any("timing" in w for w in s["warnings"]), name
+
+
+def test_thresholds_given_to_the_summary_decide_the_verdict():
+    run, _, _ = drive("realtime", delay=lambda k: 3)
+    assert run.summary(Thresholds(age_beyond_delay_warn=2.0))["timing"] == "held"
+    assert run.summary(Thresholds(age_beyond_delay_lost=1.5))["timing"] == "lost"
+
+
+def test_without_an_answering_controller_only_the_ticks_are_judged():
+    """No answer at all: the command age and answered share are not judged (a warning line says so), the
+    ticks are; lockstep has no timing verdict (its ticks wait for the controller, paced by nothing)."""
+    run, _, _ = drive("realtime", delay=lambda k: None)
+    s = run.summary()
+    assert s["answered_share"] == 0.0 and s["timing"] == "held" and s["timing_reasons"] == []
+    assert "realtime timing: command age and answered share not judged: no controller answered" in s["warnings"]
+    run, _, _ = drive("realtime", delay=lambda k: None, cost=lambda k: 250e-6 if k % 2 else 0.0)
+    assert run.summary()["timing"] == "lost"
+    lockstep = drive("lockstep")[0].summary()
+    assert "timing" not in lockstep and "timing_reasons" not in lockstep

@@ -170,13 +170,17 @@ class PlantNode(LifecycleNode):
 
     def _apply_settings(self) -> None:
         """Node parameters into the runner's settings, the port's decimation (0: the mode's default) and the
-        diagnostics thresholds (the run's timing counts commands older than command_age_warn)."""
+        timing thresholds (/diagnostics and the run's verdict; the run's timing counts commands older than
+        command_age_warn)."""
         v, s = self.params.values, self.settings
         s.command_timeout, s.timeout_policy = v["command_timeout"], v["timeout_policy"]
         s.publish_decimation = v["publish_decimation"]
         auto = REALTIME_DECIMATION if self.mode == "realtime" else 1
         s.contact_decimation = v["contact_decimation"] or auto
-        self.thresholds = Thresholds(v["late_share_warn"], v["command_age_warn"])
+        self.thresholds = Thresholds(
+            late_share=v["late_share_warn"], command_age_ticks=v["command_age_warn"],
+            **{name: v[name] for name in ("late_share_lost", "age_beyond_delay_warn", "age_beyond_delay_lost",
+                                          "answered_share_warn", "answered_share_lost")})
         if self.run_ is not None and self.run_.timing is not None:
             self.run_.timing.age_limit = v["command_age_warn"]
         self.port.every = Decimation(v["clock_decimation"] or auto, v["state_decimation"] or auto,

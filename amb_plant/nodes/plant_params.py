@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from ..commands import POLICIES
 from ..runners import MODES
+from ..timing import Thresholds
 from .parameters import NodeParam
 
 REALTIME_DECIMATION = 10   # /clock, amb/state, amb/contact every this many ticks in realtime by default
@@ -34,10 +35,20 @@ OWN = (
     NodeParam("exit_at_end", False, "", "exit after sim.duration instead of staying up, finished"),
     NodeParam("summary_path", "", "", "write the run's JSON summary here at the end (empty = do not)"),
     NodeParam("diagnostics_period", 1.0, "s", "wall time between /diagnostics messages", lo=0.01, hi=3600.0),
-    NodeParam("late_share_warn", 0.01, "", "realtime: /diagnostics WARN above this share of late ticks",
-              lo=0.0, hi=1.0),
-    NodeParam("command_age_warn", 10.0, "ticks", "realtime: /diagnostics WARN above this command age (p99)",
-              lo=0.0, hi=1e9),
+    NodeParam("late_share_warn", Thresholds.late_share, "", "realtime: /diagnostics WARN above this share of late "
+              "ticks; the run's timing is held up to it", lo=0.0, hi=1.0),
+    NodeParam("command_age_warn", Thresholds.command_age_ticks, "ticks", "realtime: /diagnostics WARN above this "
+              "command age (p99)", lo=0.0, hi=1e9),
+    NodeParam("late_share_lost", Thresholds.late_share_lost, "", "realtime: the run's timing is lost above this "
+              "share of late ticks", lo=0.0, hi=1.0),
+    NodeParam("age_beyond_delay_warn", Thresholds.age_beyond_delay_warn, "ticks", "realtime: the run's timing is "
+              "held up to this command age p50 beyond controller.delay_samples", lo=0.0, hi=1e9),
+    NodeParam("age_beyond_delay_lost", Thresholds.age_beyond_delay_lost, "ticks", "realtime: the run's timing is "
+              "lost above this command age p50 beyond controller.delay_samples", lo=0.0, hi=1e9),
+    NodeParam("answered_share_warn", Thresholds.answered_share_warn, "", "realtime: the run's timing is held from "
+              "this share of samples answered", lo=0.0, hi=1.0),
+    NodeParam("answered_share_lost", Thresholds.answered_share_lost, "", "realtime: the run's timing is lost below "
+              "this share of samples answered", lo=0.0, hi=1.0),
     NodeParam("cpu", -1, "", "realtime: pin the loop's thread to this CPU (-1: do not)", lo=-1, hi=4095),
     NodeParam("fifo_priority", 0, "", "realtime: run the loop SCHED_FIFO at this priority if the OS permits "
               "(0: do not)", lo=0, hi=99),

@@ -112,7 +112,7 @@ class PlantReport:
         """The run's summary (PlantRun.summary) with the controller law, service and decoding counts,
         interference, the recorder's counts and the realtime scheduling."""
         node = self.node
-        out = node.run_.summary()
+        out = node.run_.summary(node.thresholds)
         out["controller_law"] = node.law_name()
         out.update(node.counts)
         out.update(node.interference)
