@@ -11,7 +11,7 @@ from .analysis import add_parser as add_analyze_parser
 from .bag.reindex import add_parser as add_bag_parser
 from .bag import BagError
 from .cli_options import add_common, config_overrides, config_path, error, warn
-from .exitcodes import CONTROLLER_LOST, FAILED, INTERRUPTED, OK
+from .exitcodes import CONTROLLER_LOST, FAILED, INTERRUPTED, OK, TIMING_LOST
 from .jsonio import dumps
 from .params import SCHEMA, Config, ParameterError
 from .study import StudyError
@@ -125,7 +125,8 @@ def cmd_experiment(args) -> int:
     from .preflight import check
 
     cfg = _config(args)
-    for line in [*cfg.notes, *check(cfg)]:   # refused here (exit 2) before any process starts
+    said = [*cfg.notes, *check(cfg)]   # refused here (exit 2) before any process starts
+    for line in said:
         warn(line)
     try:
         summary = run_experiment(cfg, args.mode, progress=sys.stderr.isatty() and not args.json, bag=args.bag,
@@ -135,18 +136,23 @@ def cmd_experiment(args) -> int:
     except ExperimentError as exc:
         error(exc)
         return exc.code
+    for line in summary.get("warnings", []):
+        if line not in said:
+            warn(line)
     if args.json:
         print(dumps(summary))
     else:
         _print_table({k: v for k, v in summary.items() if not isinstance(v, (list, dict))})
-    code, why = experiment_exit(summary, args.tolerate_controller_loss)
+    code, why = experiment_exit(summary, args.tolerate_controller_loss, args.tolerate_timing)
     if why:
-        print(f"amb: {'warning' if code == OK else 'error'}: {why}", file=sys.stderr)
+        (warn if code == OK else error)(why)
     return code
 
 
-def experiment_exit(summary: dict, tolerate_controller_loss: bool) -> tuple[int, str]:
-    """Exit code of an experiment from its summary, and the one line saying why when it is not plain."""
+def experiment_exit(summary: dict, tolerate_controller_loss: bool, tolerate_timing: bool = False) -> tuple[int, str]:
+    """Exit code of an experiment from its summary, and the one line saying why when it is not plain: a failed
+    run, interference, a controller loss, a realtime timing verdict "lost", in that order; the last two unless
+    tolerated (then exit 0 with the line as a warning)."""
     end = summary.get("end", "")
     if end == "interrupted":
         return INTERRUPTED, ""
@@ -159,16 +165,23 @@ def experiment_exit(summary: dict, tolerate_controller_loss: bool) -> tuple[int,
         return FAILED, note
     if end.startswith("controller lost"):
         return CONTROLLER_LOST, f"{end}; the run was stopped there (--tolerate-controller-loss runs on)"
+    tolerated = []
     if summary.get("controller_lost"):
         losses = summary["controller_losses"]
         note = (f"controller lost {len(losses)} time(s), first at t = {losses[0]['start_s']:.6g} s, "
                 f"{summary['controller_lost_ticks']} ticks without an answer")
-        if tolerate_controller_loss and end == "completed":
-            return OK, note + " (tolerated)"
-        return CONTROLLER_LOST, note + ("" if tolerate_controller_loss else
-                                        " (--tolerate-controller-loss accepts such a run)")
-    return (OK, "") if end == "completed" else (FAILED, f"the run ended: {end}")
-
+        if not (tolerate_controller_loss and end == "completed"):
+            return CONTROLLER_LOST, note + ("" if tolerate_controller_loss else
+                                            " (--tolerate-controller-loss accepts such a run)")
+        tolerated.append(note + " (tolerated)")
+    if end != "completed":
+        return FAILED, f"the run ended: {end}"
+    if summary.get("timing") == "lost":
+        note = f"realtime timing lost ({len(summary['timing_reasons'])} limit(s) passed: the warnings above)"
+        if not tolerate_timing:
+            return TIMING_LOST, note + " (--tolerate-timing accepts such a run)"
+        tolerated.append(note + " (tolerated)")
+    return OK, "; ".join(tolerated)
 
 
 def cmd_params(args) -> int:
@@ -213,6 +226,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="ROS namespace of the pair (default: one of this experiment's own; / with --no-controller)")
     p.add_argument("--tolerate-controller-loss", action="store_true",
                    help="a controller that dies or stops answering is reported, and the run goes on (exit 0)")
+    p.add_argument("--tolerate-timing", action="store_true",
+                   help="realtime: a run whose timing was lost is reported (warnings), and exits 0 instead of 5")
     p.set_defaults(func=cmd_experiment)
     add_analyze_parser(sub)
     add_bag_parser(sub)

@@ -4,4 +4,5 @@ OK = 0                # the work completed
 BAD_INPUT = 2         # a parameter, file or argument was refused before any work: one line on stderr
 FAILED = 3            # the run failed: diverged integration, an exception in the run loop, a bag write error
 CONTROLLER_LOST = 4   # amb experiment: the controller died or stopped answering (unless tolerated)
+TIMING_LOST = 5       # amb experiment: a realtime run's timing verdict is "lost" (timing.verdict; unless tolerated)
 INTERRUPTED = 130     # Ctrl-C / SIGTERM / SIGHUP: what was computed is kept

@@ -151,3 +151,46 @@ def test_sweep_writes_map_json_and_figure(tmp_path):
 def test_params_lists_every_key_with_units():
     out = amb("params").stdout
     assert "`bearing.clearance` | c_r | 0.0005 | m |" in out
+
+
+def _experiment_returning(monkeypatch, summary: dict) -> None:
+    """amb experiment without processes: run_experiment gives ``summary`` (a copy per call)."""
+    import amb_plant.nodes.experiment as experiment
+
+    monkeypatch.setattr(experiment, "run_experiment", lambda *args, **kwargs: json.loads(json.dumps(summary)))
+
+
+def test_a_realtime_run_whose_timing_was_lost_exits_5_unless_tolerated(monkeypatch, capsys):
+    """The summary of a realtime run whose controller answered every 10th sample (the runners' plain-Python
+    port and fake clock: 10 % answered, below the 20 % lost limit), as amb experiment gets it from the plant:
+    each breach is an ``amb: warning:`` line, the exit code is TIMING_LOST with one error line, and
+    --tolerate-timing makes it 0 with that line as a warning."""
+    from amb_plant.cli import main
+    from amb_plant.exitcodes import TIMING_LOST
+    from test_runners import drive
+
+    summary = drive("realtime", delay=lambda k: 1 if k % 10 == 0 else None)[0].summary()
+    assert summary["timing"] == "lost"
+    _experiment_returning(monkeypatch, summary)
+    assert main(["experiment", "--mode", "realtime", "--json"]) == TIMING_LOST == 5
+    out, err = capsys.readouterr()
+    lines = err.splitlines()
+    assert json.loads(out)["timing"] == "lost"
+    assert "amb: warning: realtime timing lost: 10 % of samples answered (lost below 20 %)" in lines
+    assert lines[-1] == ("amb: error: realtime timing lost (2 limit(s) passed: the warnings above) "
+                         "(--tolerate-timing accepts such a run)")
+    assert main(["experiment", "--mode", "realtime", "--json", "--tolerate-timing"]) == 0
+    assert capsys.readouterr().err.splitlines()[-1].endswith("the warnings above) (tolerated)")
+
+
+def test_a_degraded_realtime_run_warns_and_exits_0(monkeypatch, capsys):
+    """Answers 3 ticks after their sample: 2 beyond the designed delay, past the held limit of 1."""
+    from amb_plant.cli import main
+    from test_runners import drive
+
+    _experiment_returning(monkeypatch, drive("realtime", delay=lambda k: 3)[0].summary())
+    assert main(["experiment", "--mode", "realtime"]) == 0
+    err = capsys.readouterr().err.splitlines()
+    assert [line for line in err if "timing" in line] == [
+        "amb: warning: realtime timing degraded: command age p50 3 ticks, 2 beyond controller.delay_samples = 1 "
+        "(held up to 1 beyond)"]

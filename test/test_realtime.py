@@ -2,11 +2,14 @@
 does not depend on the machine's timing (timing figures are bench/bench_realtime.py's business)."""
 
 import json
+import subprocess
+import sys
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from std_srvs.srv import Trigger
 
-from rostest import log_of, read_json, wait_exit
+from amb_plant.exitcodes import TIMING_LOST
+from rostest import ROOT, log_of, read_json, ros_env, wait_exit
 
 QUIET = {"rotor.eccentricity": 0.0, "initial.x_r": 0.0, "initial.speed": 0.0}
 
@@ -47,3 +50,56 @@ def test_command_age_beyond_the_limit_warns_and_the_designed_delay_is_noted_once
     assert wait_exit(plant, 60.0) == 0
     assert read_json(summary)["command_age_p50_ticks"] >= 1.0
     assert log_of(plant).count("exceeds the controller's designed delay of 0") == 1
+
+
+RARE_CONTROLLER = '''
+import rclpy
+from geometry_msgs.msg import Vector3Stamped
+from rclpy.executors import ExternalShutdownException
+from rclpy.qos import QoSProfile, QoSReliabilityPolicy
+from sensor_msgs.msg import JointState
+
+rclpy.init()
+node = rclpy.create_node("rare_controller")
+qos = QoSProfile(depth=1, reliability=QoSReliabilityPolicy.BEST_EFFORT)
+pub = node.create_publisher(Vector3Stamped, "amb/command", qos)
+received = [0]
+
+
+def on_sample(msg):
+    if received[0] % 10 == 0:     # the first sample received, then every 10th: zero volts
+        cmd = Vector3Stamped()
+        cmd.header.stamp = msg.header.stamp
+        pub.publish(cmd)
+    received[0] += 1
+
+
+node.create_subscription(JointState, "amb/sensor", on_sample, qos)
+try:
+    rclpy.spin(node)
+except (KeyboardInterrupt, ExternalShutdownException):
+    pass
+finally:
+    rclpy.try_shutdown()
+'''
+
+
+def test_a_controller_answering_one_sample_in_ten_loses_the_timing_and_the_exit_code_says_so(domain, tmp_path):
+    """A controller that answers only every 10th sample it receives: at most 10 % of the samples are answered
+    whatever the load (below the 20 % lost limit), so the run's timing is lost by construction: amb experiment
+    warns, exits TIMING_LOST, and 0 with --tolerate-timing."""
+    script = tmp_path / "rare_controller.py"
+    script.write_text(RARE_CONTROLLER)
+    argv = [sys.executable, "-m", "amb_plant.cli", "experiment", "--mode", "realtime", "--duration", "0.5",
+            "--json", "--controller", f"{sys.executable} {script}",
+            *[f"--set={key}={value}" for key, value in QUIET.items()]]
+    for extra, code in (([], TIMING_LOST), (["--tolerate-timing"], 0)):
+        proc = subprocess.run(argv + extra, cwd=ROOT, env=ros_env(domain), capture_output=True, text=True,
+                              timeout=180)
+        assert proc.returncode == code, proc.stderr
+        s = json.loads(proc.stdout)
+        assert s["end"] == "completed" and s["controller_lost"] is False and s["commands"] > 0
+        assert s["answered_share"] <= 0.1 + 1e-3 and s["timing"] == "lost"
+        reason = next(r for r in s["timing_reasons"] if "samples answered" in r)
+        assert f"amb: warning: realtime timing lost: {reason}" in proc.stderr.splitlines()
+        assert "realtime timing lost (" in proc.stderr.splitlines()[-1]
