@@ -8,7 +8,7 @@ Every message is stamped with logical time: sample k is at t_k = k / sim.rate_hz
 | /clock | rosgraph_msgs/Clock | logical time of the current sample (best effort) |
 | amb/sensor | sensor_msgs/JointState | SENSOR_JOINTS; position [m, m, rad], velocity [nan, nan, rad/s] |
 | amb/command | geometry_msgs/Vector3Stamped | vector.x, vector.y = V_cx, V_cy [V]; stamp = the sample it answers |
-| amb/contact | geometry_msgs/Vector3Stamped | x = f_c [N] at t_k, y = peak f_c over tick k [N], z = share in contact |
+| amb/contact | geometry_msgs/Vector3Stamped | x = f_c [N] at t_k, y, z = peak f_c [N], contact share of window k |
 | amb/state | sensor_msgs/JointState | STATE_JOINTS; position [m] ([rad]), velocity [m/s] ([rad/s]); true state at t_k |
 | amb/flash_temperature | sensor_msgs/Temperature | ambient + Blok flash rise (eqs 10-11) [deg C], while in contact |
 | amb/synchronous | geometry_msgs/Vector3Stamped | controller: x, y = u_r, v_r (eq 9) [m], z = phase lag [deg] |
@@ -16,7 +16,8 @@ Every message is stamped with logical time: sample k is at t_k = k / sim.rate_hz
 | amb/config | std_msgs/String | JSON object of the plant's parameters (params keys); transient local |
 | /diagnostics | diagnostic_msgs/DiagnosticArray | plant and controller status, about 1 Hz wall time |
 
-amb/state's race_spin is the rolling model's inner race (angle, speed; 0 for the bush).
+amb/state's race_spin is the rolling model's inner race (angle, speed; 0 for the bush). amb/contact's window
+k is tick k alone, or with a decimation ticks k ... before the next message (runners.window).
 amb/contact and amb/state are reliable, keep last 1000; amb/sensor and amb/command are reliable, keep last
 1000 in lockstep (nothing is lost) and keep only the newest in realtime (nodes.runtime: SENSOR_OUT,
 COMMAND_IN, SENSOR_IN, COMMAND_OUT; the README's "QoS for your controller").

@@ -179,8 +179,9 @@ def test_command_age_beyond_the_limit_warns():
 
 
 def test_contact_decimation_publishes_one_message_per_window_with_its_peak():
-    """A shock into the bearing; contact every 7 ticks: one message per window starting at multiples
-    of 7, each with the largest peak and the mean share of its ticks (checked against the record)."""
+    """A shock into the bearing; contact every 7 ticks: the windows tile the run, each starts at a multiple
+    of 7 or where contact starts or ends (from the record's contact column), spans at most 7 ticks, and
+    carries the largest peak and the mean share of its ticks (checked against the record)."""
     cfg = Config.load(None, ["sim.duration=0.01", "sim.window=0.01"])
     run = PlantRun(cfg, "lockstep")
     clock = Clock()
@@ -190,13 +191,44 @@ def test_contact_decimation_publishes_one_message_per_window_with_its_peak():
     while not run.finished:
         runner.step()
     rows = run.record.last(run.n)
+    touching = rows[:, L.R_CONTACT] > 0
+    changes = set(np.flatnonzero(touching[1:] != touching[:-1]) + 1)
     firsts = [k for k, *_ in port.out]
-    assert firsts == list(range(0, run.n, 7)) and port.ticks_out == list(range(run.n))
-    for k, f_c, peak, share in port.out:
-        window = rows[k:k + 7]
+    assert firsts == sorted(set(range(0, run.n, 7)) | changes) and port.ticks_out == list(range(run.n))
+    assert len(changes) >= 2                                   # the run touched down and left the bearing
+    for (k, f_c, peak, share), end in zip(port.out, [*firsts[1:], run.n]):
+        window = rows[k:end]
+        assert end - k <= 7 and len(set(touching[k:end])) == 1
         assert f_c == rows[k, L.R_FC] and peak == window[:, L.R_FPEAK].max()
         assert share == pytest.approx(window[:, L.R_CONTACT].mean())
     assert max(peak for *_, peak, _ in port.out) > 0          # the run touched down
+
+
+def test_windows_of_rows_and_of_chunks_agree_and_a_cut_run_sends_its_last_window():
+    """The same record as ticks (realtime, lockstep) or in chunks of any length (internal mode) gives the
+    same windows; a run that stops inside a window gets it from flush."""
+    from amb_plant.runners.window import Windows
+
+    rec = simulate(Config.load("config/case_study.yaml", ["sim.duration=0.03"])).rec
+    n = len(rec)
+    ticks = Windows(10, n)
+    one = [w for k in range(n) for w in ticks.add(k, rec[k])]
+    assert ticks.flush() is None
+    rng = np.random.default_rng(1)
+    chunked, k = Windows(10, n), 0
+    chunks = []
+    while k < n:
+        m = int(rng.integers(1, 40))
+        chunks += list(chunked.add_rows(k, rec[k:k + m]))
+        k += m
+    assert [(w.first, w.peak) for w in one] == [(w.first, w.peak) for w in chunks]
+    np.testing.assert_allclose([w.share for w in one], [w.share for w in chunks], rtol=1e-14)   # summation order
+    assert len(one) > n // 10 and {w.first for w in one} >= set(range(0, n, 10))
+    cut = Windows(10, n)
+    sent = [w for k in range(n - 5) for w in cut.add(k, rec[k])]
+    last = cut.flush()
+    assert last is not None and last.first + 10 > n - 5 > last.first and cut.flush() is None
+    assert [w.first for w in sent + [last]] == [w.first for w in one if w.first < n - 5]
 
 
 def test_timing_window_counts_only_the_ticks_since_the_last_window():

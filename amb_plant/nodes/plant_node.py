@@ -289,6 +289,8 @@ class PlantNode(LifecycleNode):
         self._stop_ticking()      # the realtime runner sends the messages still waiting for slack
         run.end(reason)
         self.failed = self.failed or run.failed
+        if self.runner is not None:
+            self.runner.finish()
         if self.recorder is not None:
             self.report.bag_stats = self.recorder.stats()
             self._close_bag()

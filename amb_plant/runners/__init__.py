@@ -5,7 +5,8 @@
 - ``internal.Internal``: the configured law in-process, in chunks.
 
 A runner's ``start()`` is called when ticking (re)starts (after waiting or a pause), ``step()`` runs
-one tick (or chunk), ``stop()`` when ticking pauses. ``build(mode, ...)`` makes the mode's runner.
+one tick (or chunk), ``stop()`` when ticking pauses, ``finish()`` when the run ends (its last, partial
+window of decimated messages goes out: runners.window). ``build(mode, ...)`` makes the mode's runner.
 """
 
 from __future__ import annotations

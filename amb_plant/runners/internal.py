@@ -41,6 +41,18 @@ class Internal:
     def stop(self) -> None:
         pass
 
+    def finish(self) -> None:
+        """The run ended: the window under way goes out."""
+        w = self.windows.flush()
+        if w is not None:
+            self._send(w)
+
+    def _send(self, w) -> None:
+        """amb/sensor (what the sensor read at the window's first tick) and amb/contact of window ``w``."""
+        x, y = (w.row[L.R_XR], w.row[L.R_YR]) if w.seen is None else w.seen
+        self.port.send_sample(w.first, float(x), float(y))
+        self.port.contact(w.first, w.row, w.peak, w.share)
+
     def step(self) -> None:
         run = self.run
         k = run.plant.tick
@@ -54,9 +66,7 @@ class Internal:
             run.record.commit_rows(k, rows)
             seen = getattr(self.loop, "seen", None)
             for w in self.windows.add_rows(k, rows, None if seen is None else seen[:m]):
-                x, y = (w.row[L.R_XR], w.row[L.R_YR]) if w.seen is None else w.seen
-                self.port.send_sample(w.first, float(x), float(y))
-                self.port.contact(w.first, w.row, w.peak, w.share)
+                self._send(w)
             for j in range(m):
                 self.port.outputs(k + j, rows[j])
         run.check_end()

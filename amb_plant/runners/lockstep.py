@@ -30,6 +30,12 @@ class Lockstep:
     def stop(self) -> None:
         pass
 
+    def finish(self) -> None:
+        """The run ended: the contact window under way goes out."""
+        w = self.windows.flush()
+        if w is not None:
+            self.port.contact(w.first, w.row, w.peak, w.share)
+
     def step(self) -> None:
         run, port = self.run, self.port
         row = run.begin_tick()
@@ -51,8 +57,7 @@ class Lockstep:
     def _end_tick(self, k: int, row, command: tuple[float, float]) -> None:
         self.run.end_tick(row, command)
         self.port.outputs(k, row)
-        w = self.windows.add(k, row)
-        if w is not None:
+        for w in self.windows.add(k, row):
             self.port.contact(w.first, w.row, w.peak, w.share)
 
     def _await(self, k: int) -> tuple[float, float] | None:

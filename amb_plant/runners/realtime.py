@@ -38,7 +38,7 @@ class Realtime:
         self.started = 0.0
         self.last_valid = (0, 0.0)      # protocol.valid count and the wall time it last changed
         self.served = 0.0               # wall time of the last Port.serve
-        self.waiting: deque = deque()   # (k, row, window or None) of ticks whose messages are not out yet
+        self.waiting: deque = deque()   # (k, row, windows completed) of ticks whose messages are not out yet
         self.lag_limit = min(LAG_LIMIT, len(run.record.rows) - 2)   # a waiting tick's row is still in the record
 
     def start(self) -> None:
@@ -54,9 +54,9 @@ class Realtime:
             self._send_one()
 
     def _send_one(self) -> None:
-        k, row, w = self.waiting.popleft()
+        k, row, windows = self.waiting.popleft()
         self.port.outputs(k, row)
-        if w is not None:
+        for w in windows:
             self.port.contact(w.first, w.row, w.peak, w.share)
 
     def _slack(self) -> None:
@@ -66,6 +66,13 @@ class Realtime:
         else:
             self.port.drain()
             self.port.serve()
+
+    def finish(self) -> None:
+        """The run ended: the ticks' messages waiting for slack, then the contact window under way go out."""
+        self.stop()
+        w = self.windows.flush()
+        if w is not None:
+            self.port.contact(w.first, w.row, w.peak, w.share)
 
     def step(self) -> None:
         run, port, clock = self.run, self.port, self.settings.clock

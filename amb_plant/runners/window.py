@@ -1,6 +1,11 @@
-"""Decimated outputs: one message per window of N ticks, for the window's first tick, carrying the
+"""Decimated outputs: one message per window of at most N ticks, for the window's first tick, carrying the
 largest peak force and the mean contact share over the window (so no contact is missed by decimation).
-Windows start at multiples of N (and at the first tick of a run) and may span chunks.
+
+Windows start at multiples of N, at the first tick of a run, and where contact starts or ends: a tick in
+contact (share > 0) after one that is not, or the reverse, starts a window. Every window is therefore in
+contact at all of its ticks or at none, and the contact episodes read from the messages are those of the
+ticks however large N is (a change costs one message more). Windows end before the next multiple of N and
+may span chunks; a run that ends inside one (interrupted, reset) sends it through ``flush``.
 """
 
 from __future__ import annotations
@@ -24,42 +29,61 @@ class Window(NamedTuple):
 
 
 class Windows:
-    """Gathers record rows into windows of ``every`` ticks; a run of ``n`` ticks closes its last window."""
+    """Gathers record rows into windows of at most ``every`` ticks; a run of ``n`` ticks closes its last one."""
 
     def __init__(self, every: int, n: int):
         self.every, self.n = every, n
-        self._open: list | None = None      # first tick, its row, peak, share sum, ticks, sensor reading
+        self._open: list | None = None      # first tick, its row, peak, share sum, ticks, sensor reading, contact
 
-    def add(self, k: int, row: np.ndarray) -> Window | None:
-        """Tick k's finished row; the window it completes, if any (every = 1: always, without a copy)."""
+    def add(self, k: int, row: np.ndarray) -> tuple[Window, ...]:
+        """Tick k's finished row; the windows it completes: none, one, or two (the window before a change of
+        contact, and tick k's own when it is the last before a multiple of N or of the run). every = 1: tick
+        k's window, without a copy."""
         peak, share = float(row[L.R_FPEAK]), float(row[L.R_CONTACT])
         if self.every == 1:
-            return Window(k, row, peak, share)
+            return (Window(k, row, peak, share),)
+        done: tuple[Window, ...] = ()
         w = self._open
-        if w is None or k % self.every == 0:      # scalar bookkeeping: a real-time tick cannot afford numpy's
-            w = self._open = [k, row.copy(), peak, share, 1, None]
+        touching = share > 0.0
+        if w is not None and w[6] != touching:    # contact started or ended: the window so far ends at k - 1
+            done = (self._close(),)
+            w = None
+        if w is None:                             # scalar bookkeeping: a real-time tick cannot afford numpy's
+            w = self._open = [k, row.copy(), peak, share, 1, None, touching]
         else:
             w[2], w[3], w[4] = max(w[2], peak), w[3] + share, w[4] + 1
-        if k + 1 - w[0] >= self.every or k + 1 >= self.n:
-            self._open = None
-            return Window(w[0], w[1], w[2], w[3] / w[4])
-        return None
+        if (k + 1) % self.every == 0 or k + 1 >= self.n:
+            return (*done, self._close())
+        return done
 
     def add_rows(self, k0: int, rows: np.ndarray, seen: np.ndarray | None = None) -> Iterator[Window]:
         """Finished rows of ticks k0, k0 + 1, ... (and the sensor readings, rows of x, y, if given);
         yields the windows they complete."""
         dec, j, m = self.every, 0, len(rows)
+        touching = rows[:, L.R_CONTACT] > 0.0
+        cuts = np.append(np.flatnonzero(touching[1:] != touching[:-1]) + 1, m)   # rows where contact changes
         while j < m:
             k = k0 + j
-            if self._open is None or k % dec == 0:
-                self._open = [k, rows[j].copy(), 0.0, 0.0, 0, None if seen is None else (seen[j, 0], seen[j, 1])]
+            if self._open is not None and self._open[6] != touching[j]:
+                yield self._close()
+            if self._open is None:
+                self._open = [k, rows[j].copy(), 0.0, 0.0, 0, None if seen is None else (seen[j, 0], seen[j, 1]),
+                              bool(touching[j])]
             w = self._open
-            end = min(m, j + dec - (k - w[0]))
+            end = min(j + dec - k % dec, int(cuts[np.searchsorted(cuts, j, side="right")]))
             seg = rows[j:end]
             w[2] = max(w[2], float(seg[:, L.R_FPEAK].max()))
             w[3] += float(seg[:, L.R_CONTACT].sum())
             w[4] += len(seg)
             j = end
-            if k0 + end - w[0] >= dec or k0 + end >= self.n:
-                self._open = None
-                yield Window(w[0], w[1], w[2], w[3] / w[4], w[5])
+            if (k0 + end) % dec == 0 or k0 + end >= self.n:
+                yield self._close()
+
+    def flush(self) -> Window | None:
+        """The window under way, if any (the run ended inside it); it is closed."""
+        return None if self._open is None else self._close()
+
+    def _close(self) -> Window:
+        w, self._open = self._open, None
+        assert w is not None
+        return Window(w[0], w[1], w[2], w[3] / w[4], w[5])
