@@ -1,4 +1,5 @@
-"""Tick -> message fields: the one place that says what the plant's per-tick messages hold (no ROS import).
+"""Tick -> message fields: the one place that says what the plant's per-tick messages hold, and amb/config's
+JSON (``config_text``; no ROS import).
 
 The plant node and ``bag.write_result_bag`` both publish through these, so a live run and a headless
 one write the same numbers (layouts in ``interface``; the header stamp is ``interface.stamp_ns``).
@@ -7,10 +8,14 @@ Rows are record rows, columns ``layout.REC_COLUMNS``; every field is a Python fl
 
 from __future__ import annotations
 
+import json
 import math
-from typing import Sequence
+from typing import TYPE_CHECKING, Mapping, Sequence
 
 from . import layout as L
+
+if TYPE_CHECKING:
+    import numpy as np
 
 TWO_PI = 2.0 * math.pi
 
@@ -41,13 +46,25 @@ def state_fields(row: Sequence[float]) -> tuple[Fields5, Fields5]:
              float(row[L.R_RACE_SPEED])))
 
 
-def contact_fields(row: Sequence[float]) -> Fields3:
-    """amb/contact vector of a record row: (f_c [N] at the tick's start, peak f_c over the tick [N], share of
-    the tick in contact)."""
-    return float(row[L.R_FC]), float(row[L.R_FPEAK]), float(row[L.R_CONTACT])
+def contact_fields(row: Sequence[float] | np.ndarray, peak: float | None = None, share: float | None = None) -> Fields3:
+    """amb/contact vector of a record row: (f_c [N] at the tick's start, peak f_c [N], share in contact) of the
+    tick, or of a window of ticks from it (runners.window) when its ``peak`` and ``share`` are given."""
+    return (float(row[L.R_FC]), float(row[L.R_FPEAK] if peak is None else peak),
+            float(row[L.R_CONTACT] if share is None else share))
 
 
 def command_fields(applied_row: Sequence[float]) -> Fields3:
     """amb/command vector answering a sample, from the record row of the tick that applied it (controller
     delay later): (v_cx [V], v_cy [V], 0)."""
     return float(applied_row[L.R_VCX]), float(applied_row[L.R_VCY]), 0.0
+
+
+PLANT = "plant"   # amb/config's entry of the plant node's own settings
+
+
+def config_text(cfg: Mapping, plant: Mapping | None = None) -> str:
+    """amb/config's JSON object: every physics parameter of the run by key (params) and, under ``PLANT``, how
+    the plant published: ``mode`` (lockstep, realtime, internal; absent for a headless run written as a bag),
+    ``contact_decimation``, ``state_decimation``, ``sensor_decimation`` [ticks: the longest window of
+    amb/contact (runners.window), amb/state every N ticks, amb/sensor every tick or per window]."""
+    return json.dumps({**dict(cfg), **({PLANT: dict(plant)} if plant else {})})

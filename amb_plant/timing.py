@@ -50,6 +50,9 @@ KEEP_UP = 0.9      # a window below this share of the nominal tick rate means th
 OLD_SHARE = 0.01   # more than this share of a window's commands above the age limit: its p99 is above it
 KEYS = ("lateness_p50_s", "lateness_p99_s", "lateness_max_s", "late_share", "command_age_p50_ticks",
         "command_age_p99_ticks")
+# a realtime summary's timing: KEYS, the answered share, the tick rate and the verdict; the plant's final
+# /diagnostics carries them (timing_reasons as a JSON list), and so does its bag
+RUN_KEYS = (*KEYS, "answered_share", "ticks_per_s", "timing", "timing_reasons")
 
 
 VERDICTS = ("held", "degraded", "lost")

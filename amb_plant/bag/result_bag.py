@@ -4,7 +4,6 @@ without ROS."""
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Iterable
 
@@ -14,6 +13,7 @@ from .. import interface as I
 from .. import layout as L
 from .. import messages as M
 from ..cdr import JointStateEncoder, Vector3StampedEncoder
+from ..runners.window import Windows
 from .format import TYPESTORE, BagError, bag_topic
 from .writer import BagWriter
 
@@ -50,40 +50,46 @@ def joint_state(t_ns: int, names: Iterable[str], position, velocity):
                       velocity=np.asarray(velocity, dtype=np.float64), effort=_EMPTY)
 
 
-def config_message(cfg) -> Any:
-    """amb/config: the JSON object of ``dict(cfg)``."""
-    return String(data=json.dumps(dict(cfg)))
+def config_message(cfg, plant: dict | None = None) -> Any:
+    """amb/config: the JSON object of ``dict(cfg)`` and the plant's settings (messages.config_text)."""
+    return String(data=M.config_text(cfg, plant))
 
 
 def write_result_bag(result: "SimResult", path: str | Path, storage: str = "mcap", force: bool = False,
-                     state_decimation: int = 1) -> Path:
+                     state_decimation: int = 1, contact_decimation: int = 1) -> Path:
     """Write a headless run as the plant node publishes it; returns the bag path.
 
     Topics are recorded under absolute names ("/amb/state", ...), as ``ros2 bag record`` names them.
     Per tick k (log time and header stamp ``interface.stamp_ns(k, rate)``), with the node's fields
     (``messages``) encoded by ``cdr``: amb/sensor (x_r, y_r, messages.spin_angle; velocity nan, nan,
-    Omega), amb/command, amb/state (every ``state_decimation``-th tick) and amb/contact (f_c, f_peak,
-    contact share of row k). amb/config once, at stamp 0, before everything.
+    Omega), amb/command, amb/state (every ``state_decimation``-th tick) and amb/contact (f_c, peak force,
+    contact share of tick k, or with ``contact_decimation`` > 1 of the window from tick k: runners.window,
+    as the plant node publishes in realtime). amb/config once, at stamp 0, before everything, with the
+    decimations as the plant's settings.
 
     amb/command stamped k is the command answering sample k, which the plant applies during tick
     k + controller.delay_samples: the record's held voltages v_cx, v_cy of row k + delay. The last
     ``delay`` commands were never applied in the run and are not in the record, so the bag holds
     ticks - delay command messages (the plant node, which receives them, records one per tick).
     """
-    if int(state_decimation) != state_decimation or state_decimation < 1:
-        raise BagError(f"bag {str(path)!r}: state_decimation = {state_decimation!r} must be an integer >= 1")
+    for name, value in (("state_decimation", state_decimation), ("contact_decimation", contact_decimation)):
+        if int(value) != value or value < 1:
+            raise BagError(f"bag {str(path)!r}: {name} = {value!r} must be an integer >= 1")
     cfg = result.cfg
     rate, omega = cfg["sim.rate_hz"], cfg["Omega"]
     delay = cfg["controller.delay_samples"]
     rows = result.rec.tolist()  # Python floats: the fields of a list row come 3x faster than of a numpy row
     n = len(rows)
+    windows = Windows(int(contact_decimation), n)
+    plant = {"contact_decimation": int(contact_decimation), "state_decimation": int(state_decimation),
+             "sensor_decimation": 1}
     sensor, state = JointStateEncoder(I.SENSOR_JOINTS, I.FRAME_ID), JointStateEncoder(I.STATE_JOINTS, I.FRAME_ID)
     vector = Vector3StampedEncoder(I.FRAME_ID)
     CONFIG, SENSOR, COMMAND, STATE, CONTACT = map(bag_topic, (I.CONFIG, I.SENSOR, I.COMMAND, I.STATE, I.CONTACT))
     with BagWriter(path, storage=storage, force=force) as bag:
         for name in (CONFIG, SENSOR, COMMAND, STATE, CONTACT):
             bag.topic(name)
-        bag.write_msg(CONFIG, 0, config_message(cfg))
+        bag.write_msg(CONFIG, 0, config_message(cfg, plant))
         for k, row in enumerate(rows):
             ns = I.stamp_ns(k, rate)
             bag.write(SENSOR, ns, sensor.encode(ns, *M.sensor_fields(k, rate, omega, row[L.R_XR], row[L.R_YR])))
@@ -91,5 +97,7 @@ def write_result_bag(result: "SimResult", path: str | Path, storage: str = "mcap
                 bag.write(COMMAND, ns, vector.encode(ns, *M.command_fields(rows[k + delay])))
             if k % state_decimation == 0:
                 bag.write(STATE, ns, state.encode(ns, *M.state_fields(row)))
-            bag.write(CONTACT, ns, vector.encode(ns, *M.contact_fields(row)))
+            for w in windows.add(k, row):
+                first = I.stamp_ns(w.first, rate)
+                bag.write(CONTACT, first, vector.encode(first, *M.contact_fields(w.row, w.peak, w.share)))
     return Path(path)

@@ -19,7 +19,6 @@ publisher on amb/command or a second plant on amb/sensor is warned about, counte
 from __future__ import annotations
 
 import gc
-import json
 import sys
 import time
 
@@ -30,6 +29,7 @@ from rclpy.serialization import serialize_message
 from std_msgs.msg import String
 
 from .. import interface as I
+from .. import messages
 from ..bag import bag_topic
 from ..plant_run import PlantRun
 from ..runners import Settings, build
@@ -149,7 +149,10 @@ class PlantNode(LifecycleNode):
         self.counts = dict.fromkeys(self.counts, 0)
         self.report.bag_stats = {}
         self.interference = dict.fromkeys(self.interference, 0)
-        config = serialize_message(String(data=json.dumps(dict(cfg.items()))))
+        windows = self.runner.windows.every
+        config = serialize_message(String(data=messages.config_text(cfg, {
+            "mode": self.mode, "contact_decimation": windows, "state_decimation": self.port.every.state,
+            "sensor_decimation": windows if self.mode == "internal" else 1})))
         self.pub_config.publish(config)
         if self.recorder is not None:
             self.recorder.write(I.CONFIG, 0, config)
@@ -280,8 +283,9 @@ class PlantNode(LifecycleNode):
 
     # ---------------------------------------------------------------- end of a run
     def finish(self, reason: str) -> None:
-        """End the run: close the bag, then report (PlantReport.final: the summary written and logged, also on
-        Ctrl-C, with what was computed)."""
+        """End the run: its last decimated window sent, the final /diagnostics published and recorded, the bag
+        closed (a failure to close it published too), then the summary written and logged (PlantReport.final;
+        also on Ctrl-C, with what was computed)."""
         run = self.run_
         if run is None or self.reported:
             return
@@ -291,16 +295,22 @@ class PlantNode(LifecycleNode):
         self.failed = self.failed or run.failed
         if self.runner is not None:
             self.runner.finish()
+        summary = self.report.summary()
+        self.report.publish_diagnostics(summary)
         if self.recorder is not None:
             self.report.bag_stats = self.recorder.stats()
+            failed = self.failed
             self._close_bag()
+            summary.update(self.report.bag_stats)
+            if self.failed != failed:
+                self.report.publish_diagnostics(summary)
         probe = getattr(self.runner, "probe", None)
         if probe is not None:
             try:
                 probe.save(self.params.values["probe_path"])
             except OSError as exc:
                 self.get_logger().error(f"probe_path {self.params.values['probe_path']!r} cannot be written: {exc}")
-        self.report.final()
+        self.report.final(summary)
 
     def destroy_node(self) -> None:
         self.poller.close()

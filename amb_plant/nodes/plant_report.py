@@ -1,16 +1,20 @@
 """What the plant node reports about its run: /diagnostics (one level and line from amb_plant.health, with
 the run's values) every ``diagnostics_period``, the interference check before it, both as a job of short
-steps that fit between two real-time ticks; and at the run's end the summary, written to
-``summary_path`` and logged."""
+steps that fit between two real-time ticks; and at the run's end a final /diagnostics, which in realtime
+carries the run's timing and its verdict (timing.RUN_KEYS) and is written to the bag before it closes, and
+the summary, written to ``summary_path`` and logged."""
 
 from __future__ import annotations
 
 import time
 
+import json
+
+from .. import interface as I
 from ..health import health
 from ..jsonio import dumps
-from ..timing import assess
-from .runtime import Diagnostics
+from ..timing import RUN_KEYS, VERDICT_LEVEL, assess
+from .runtime import LEVELS, Diagnostics
 
 CHECK_EVERY = 5       # diagnostics periods between interference checks while ticking
 
@@ -58,13 +62,16 @@ class PlantReport:
         yield from self._diagnostics_steps()
 
     # ---------------------------------------------------------------- /diagnostics
-    def publish_diagnostics(self) -> None:
-        for _ in self._diagnostics_steps():
+    def publish_diagnostics(self, final: dict | None = None) -> None:
+        """/diagnostics now, in one piece; ``final``: the run's summary, for its last status (module doc)."""
+        for _ in self._diagnostics_steps(final):
             pass
 
-    def _diagnostics_steps(self):
+    def _diagnostics_steps(self, final: dict | None = None):
         """/diagnostics in steps of at most about 100 us here: the timing window and the level, the values
-        as strings, their encoding, the message published."""
+        as strings, their encoding, the message published. ``final``: the run's summary; its timing keys are
+        added, its verdict counts towards the level (degraded WARN, lost ERROR), and the message also goes
+        into the bag."""
         node = self.node
         run = node.run_
         if run is None:
@@ -77,6 +84,12 @@ class PlantReport:
             window = run.timing.window(run.wall)
             timing = assess(window, run.rate, node.thresholds)
             values.update({f"window_{k}": v for k, v in window.items()})
+            if final is not None and final.get("timing"):
+                values.update({k: final[k] for k in RUN_KEYS if k in final},
+                              timing_reasons=json.dumps(final["timing_reasons"]))
+                verdict = (VERDICT_LEVEL[final["timing"]],
+                           "; ".join(f"timing {final['timing']}: {r}" for r in final["timing_reasons"]))
+                timing = max(timing, verdict, key=lambda level: LEVELS[level[0]])
             beyond = window["beyond_delay_share"]
             if beyond is not None and beyond > 0.5 and not self.age_noted:
                 self.age_noted = True
@@ -106,6 +119,8 @@ class PlantReport:
         data = self.diagnostics.encode(level, text, values)
         yield True
         self.diagnostics.send(data)
+        if final is not None and node.recorder is not None:
+            node.recorder.write(I.DIAGNOSTICS, I.stamp_ns(run.plant.tick, run.rate), data)
 
     # ---------------------------------------------------------------- the summary
     def summary(self) -> dict:
@@ -127,11 +142,10 @@ class PlantReport:
             out["scheduling"] = node.scheduling
         return out
 
-    def final(self) -> None:
-        """The end of a run (PlantNode.finish, the bag closed): the summary written to summary_path (if set)
-        and logged, /diagnostics published."""
+    def final(self, summary: dict) -> None:
+        """The end of a run (PlantNode.finish, the final /diagnostics published, the bag closed): ``summary``
+        written to summary_path (if set) and logged."""
         node, run = self.node, self.node.run_
-        summary = self.summary()
         path = node.params.values["summary_path"]
         if path:
             try:
@@ -142,4 +156,3 @@ class PlantReport:
         node.get_logger().info(f"run {run.end_reason} at tick {run.plant.tick}: "
                                + ", ".join(f"{k} {summary[k]:.6g}" for k in ("peak_contact_force_N",
                                            "steady_contact_force_N", "ticks_per_s") if k in summary))
-        self.publish_diagnostics()

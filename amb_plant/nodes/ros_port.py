@@ -105,7 +105,7 @@ class RosPort:
 
     def contact(self, k: int, row, peak: float, share: float) -> None:
         ns = I.stamp_ns(k, self.run.rate)
-        data = self.enc_vector.encode(ns, float(row[L.R_FC]), peak, share)
+        data = self.enc_vector.encode(ns, *messages.contact_fields(row, peak, share))
         self.pub_contact.publish(data)
         if self.recorder is not None:
             self.recorder.write(I.CONTACT, ns, data)
