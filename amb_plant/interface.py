@@ -57,6 +57,7 @@ TYPES = {
 
 PLANT_NODE = "plant"
 CONTROLLER_NODE = "controller"
+PLANT_STATUS = ": plant"   # /diagnostics: the plant's status is named "<node's fully qualified name>: plant"
 # services, under the node's name (~/...)
 INJECT_SHOCK, CONTACT_STATE, RESET, PAUSE = "inject_shock", "contact_state", "reset", "pause"
 ENABLE_HARMONIC = "enable_harmonic"

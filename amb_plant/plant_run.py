@@ -23,7 +23,7 @@ from .results import RunningRecord, window_outcome
 from .sensor import SensorModel
 from .simulator import schedule_shock, ticks_of
 from .thermal import MaxRiseTable
-from .timing import Thresholds, TickTiming, verdict
+from .timing import Thresholds, TickTiming, verdict, verdict_lines
 
 _FLASH_KEYS = ("R_r", "R_b", "l_b", "E_r", "E_b", "nu_r", "nu_b", "K_r", "K_b", "kappa_r", "kappa_b", "mu", "Omega",
                "flash.omega_c", "bearing.model")
@@ -186,7 +186,7 @@ class PlantRun:
                                   ticks_per_s=summary["ticks_per_s"], delay=self.delay,
                                   age_p50=summary["command_age_p50_ticks"] if judged else None,
                                   answered_share=summary["answered_share"] if judged else None, limits=limits)
-        lines = [f"realtime timing {timing}: {reason}" for reason in reasons]
+        lines = verdict_lines(timing, reasons)
         if not judged:
             why = "the controller was lost (controller_losses)" if p.losses else "no controller answered"
             lines.append(f"realtime timing: command age and answered share not judged: {why}")

@@ -218,3 +218,8 @@ def verdict(*, rate_hz: float, late_share: float | None, ticks_per_s: float | No
         elif answered_share < limits.answered_share_warn:
             degraded.append(f"{text} (held from {100 * limits.answered_share_warn:g} %)")
     return ("lost" if lost else "degraded" if degraded else "held"), lost + degraded
+
+
+def verdict_lines(timing: str, reasons: list[str]) -> list[str]:
+    """A verdict's reasons as the summary's warning lines."""
+    return [f"realtime timing {timing}: {reason}" for reason in reasons]

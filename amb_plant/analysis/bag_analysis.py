@@ -1,6 +1,11 @@
 """One bag read and analysed: its topics found (``--topics``), its parameters (amb/config, else a given
 or the default configuration, then ``--set``), its samples streamed into a ``TouchdownStream``, and the
-result as a ``BagAnalysis``."""
+result as a ``BagAnalysis``.
+
+A realtime bag's amb/contact and amb/state are decimated: their decimations come from amb/config's plant
+settings (messages.config_text), for a bag without them from the message counts against amb/sensor's one
+per tick. amb/sensor is then read too (stream module doc). The run's timing verdict comes from the plant's
+final /diagnostics status (timing.RUN_KEYS), which the plant records before its bag closes."""
 
 from __future__ import annotations
 
@@ -13,15 +18,19 @@ from .. import interface as I
 from ..bag import BagError, BagReader, stamp_of
 from ..cli_options import default_config
 from ..jsonio import finite
+from ..messages import PLANT
 from ..params import BY_KEY, Config, ParameterError, parse_overrides
+from ..sensor import SensorModel
+from ..timing import RUN_KEYS, verdict_lines
 from .stream import TRACE_POINTS, TouchdownStream
 
-TOPIC_KEYS = {"contact": I.CONTACT, "state": I.STATE, "config": I.CONFIG}
+TOPIC_KEYS = {"contact": I.CONTACT, "state": I.STATE, "config": I.CONFIG, "sensor": I.SENSOR,
+              "diagnostics": I.DIAGNOSTICS}
 
 
 def parse_topics(items: Iterable[str] | Mapping[str, str] | None) -> dict[str, str]:
-    """Topic names by key (contact, state, config), defaults from interface.py; ``KEY=NAME`` strings or a
-    mapping override them. Unknown keys raise ParameterError."""
+    """Topic names by key (TOPIC_KEYS), defaults from interface.py; ``KEY=NAME`` strings or a mapping
+    override them. Unknown keys raise ParameterError."""
     topics = dict(TOPIC_KEYS)
     if items is None:
         return topics
@@ -36,16 +45,20 @@ def parse_topics(items: Iterable[str] | Mapping[str, str] | None) -> dict[str, s
 
 
 class BagAnalysis:
-    """The analysis of one bag: ``summary()`` in the keys of ``SimResult.summary()``, ``episodes``
+    """The analysis of one bag: ``summary()`` in the keys of ``SimResult.summary()`` (a realtime bag's also
+    with its timing: timing.RUN_KEYS, ``timing`` None if the bag holds no verdict), ``episodes``
     (start_s, end_s or None if ongoing, peak_force_N), ``phase_lag_over_time`` [(t_s, lag_deg)] per window
     of sim.window seconds (t_s = the window's end), ``counts`` (messages per bag topic, from the bag's
     metadata), ``read`` (messages analysed per key), ``non_finite`` (messages skipped per key because a
-    value is NaN or infinite), ``warnings`` (one line each: a bag that was not closed, skipped samples;
-    the summary's ``warnings`` add the flags' lines), the run's ``cfg`` and where it came from."""
+    value is NaN or infinite), ``warnings`` (one line each: a bag that was not closed, skipped samples, a
+    realtime bag without its verdict; the summary's ``warnings`` add the flags' and the verdict's lines),
+    the run's ``cfg`` and where it came from, and ``decimation`` (ticks between amb/contact and amb/state
+    messages)."""
 
     def __init__(self, path: Path, cfg: Config, config_source: str, topics: dict[str, str],
                  counts: dict[str, int], stream: TouchdownStream, read: dict[str, int],
-                 non_finite: dict[str, int], warnings: list[str]):
+                 non_finite: dict[str, int], warnings: list[str], timing: dict | None = None,
+                 decimation: dict[str, int] | None = None):
         self.path = path
         self.non_finite = non_finite
         self.warnings = warnings
@@ -56,8 +69,12 @@ class BagAnalysis:
         self.counts = counts
         self.read = read
         self.stream = stream
+        self.decimation = decimation or {"contact": 1, "state": 1}
         self._summary = stream.summary()
         self._summary["warnings"] = warnings + self._summary["warnings"]
+        if timing is not None:
+            self._summary.update(timing)
+            self._summary["warnings"] += verdict_lines(timing["timing"], timing["timing_reasons"])
 
     def summary(self) -> dict:
         return {**self._summary, "warnings": list(self._summary["warnings"])}
@@ -87,6 +104,8 @@ class BagAnalysis:
             "topics": self.topics,
             "config_source": self.config_source,
             "trace_stride_ticks": self.stream.stride,
+            "decimation": self.decimation,
+            "orbit_from": I.SENSOR if self.stream.orbit_from_sensor else I.STATE,
         }
 
     def plot(self, path: str | Path | None = None, title: str = ""):
@@ -104,19 +123,49 @@ class BagAnalysis:
         return None
 
 
-def _bag_config(bag: BagReader, topic: str | None) -> Config | None:
+def _bag_config(bag: BagReader, topic: str | None) -> tuple[Config | None, dict]:
+    """The run's Config from amb/config (None without it) and the plant's settings there ({} without them)."""
     if topic is None:
-        return None
+        return None, {}
     for m in bag.messages([topic]):
         try:
             values = json.loads(m.msg.data)
             if not isinstance(values, dict):
                 raise ValueError("not a JSON object")
-            return Config({k: v for k, v in values.items() if k in BY_KEY})
+            plant = values.get(PLANT)
+            return Config({k: v for k, v in values.items() if k in BY_KEY}), plant if isinstance(plant, dict) else {}
         except (ValueError, ParameterError) as exc:
             raise BagError(f"bag {str(bag.path)!r}: {topic} is not a valid configuration: "
                            f"{' '.join(str(exc).split())}") from None
-    return None
+    return None, {}
+
+
+def _decimations(plant: dict, counts: dict[str, int], contact: str, state: str, sensor: str | None) -> dict:
+    """Ticks between amb/contact (its longest window) and between amb/state messages: the plant's settings in
+    amb/config, else the message counts against amb/sensor's one per tick (a bag of an older plant, whose
+    windows all had the decimation's length)."""
+    def ratio(topic: str) -> int:
+        return max(1, round(counts[sensor] / counts[topic])) if sensor and counts[topic] else 1
+
+    return {"contact": int(plant.get("contact_decimation") or ratio(contact)),
+            "state": int(plant.get("state_decimation") or ratio(state))}
+
+
+def _recorded_timing(path: Path, values: dict[str, str] | None) -> dict:
+    """The run's timing (timing.RUN_KEYS) from the values of the plant's final /diagnostics status (strings:
+    "None" for none, timing_reasons a JSON list); None values and no reasons without that status."""
+    if values is None:
+        return {**dict.fromkeys(RUN_KEYS), "timing_reasons": []}
+    out: dict = {}
+    try:
+        for key in RUN_KEYS:
+            text = values.get(key, "None")
+            out[key] = (json.loads(text) if key == "timing_reasons" else None if text == "None"
+                        else text if key == "timing" else float(text))
+    except ValueError as exc:
+        raise BagError(f"bag {str(path)!r}: the plant's final /diagnostics has a bad {key} {text!r}: "
+                       f"{' '.join(str(exc).split())}") from None
+    return out
 
 
 def analyze_bag(path: str | Path, cfg: Config | None = None, topics: Mapping[str, str] | Iterable[str] | None = None,
@@ -147,24 +196,49 @@ def analyze_bag(path: str | Path, cfg: Config | None = None, topics: Mapping[str
         for topic, msgtype in want.items():
             if bag.topics[topic].msgtype != msgtype:
                 raise BagError(f"bag {str(path)!r}: {topic} is {bag.topics[topic].msgtype}, expected {msgtype}")
-        bag_cfg = _bag_config(bag, found["config"])
+        optional = {}      # the optional topics present with their types
+        for key, msgtype in (("sensor", "sensor_msgs/msg/JointState"),
+                             ("diagnostics", "diagnostic_msgs/msg/DiagnosticArray")):
+            name = found[key]
+            if name is not None and bag.topics[name].msgtype == msgtype:
+                optional[key] = name
+        bag_cfg, plant = _bag_config(bag, found["config"])
         source = "bag" if bag_cfg is not None else "argument" if cfg is not None else "default"
         run_cfg: Config = (bag_cfg if bag_cfg is not None else cfg if cfg is not None
                            else Config.load(default_config()))
         if overrides:
             run_cfg = run_cfg.with_values(parse_overrides(overrides))
         rate = run_cfg["sim.rate_hz"]
-        stream = TouchdownStream(run_cfg, trace_points)
-        total = bag.topics[contact_topic].msgcount + bag.topics[state_topic].msgcount
+        counts = {t: info.msgcount for t, info in bag.topics.items()}
+        decimation = _decimations(plant, counts, contact_topic, state_topic, optional.get("sensor"))
+        sensor_topic = (optional.get("sensor") if plant.get("sensor_decimation", 1) == 1
+                        and max(decimation.values()) > 1 else None)
+        stream = TouchdownStream(run_cfg, trace_points, decimation["contact"], orbit_from_sensor=bool(
+            sensor_topic and decimation["state"] > 1 and SensorModel.from_config(run_cfg).ideal))
+        diagnostics_topic = optional.get("diagnostics")
+        topics = [t for t in (contact_topic, state_topic, sensor_topic, diagnostics_topic) if t]
+        total = sum(counts[t] for t in topics)
         bar = tqdm(total=total, unit="msg", desc=path.name, disable=not progress, leave=False, mininterval=0.5)
-        idx = None
+        idx = sensor_idx = None
+        mode, final = plant.get("mode"), None      # the plant's mode; its final status's values
         n = 0
         skipped = {"contact": 0, "state": 0}
         isfinite = math.isfinite
         try:
-            for topic, _, msg in bag.messages([contact_topic, state_topic]):
+            for topic, _, msg in bag.messages(topics):
+                if topic == diagnostics_topic:
+                    for status in msg.status:
+                        if status.name.endswith(I.PLANT_STATUS):
+                            values = {kv.key: kv.value for kv in status.values}
+                            mode = mode or values.get("mode")
+                            final = values if "timing" in values else final
+                    continue
                 k = I.tick_of(stamp_of(msg), rate)
-                if topic == contact_topic:
+                if topic == sensor_topic:
+                    if sensor_idx is None:
+                        sensor_idx = _sensor_index(msg.name, path, topic)
+                    stream.sensor(k, msg.position[sensor_idx[0]], msg.position[sensor_idx[1]])
+                elif topic == contact_topic:
                     v = msg.vector
                     if isfinite(v.x) and isfinite(v.y) and isfinite(v.z):
                         stream.contact(k, v.x, v.y, v.z)
@@ -191,15 +265,30 @@ def analyze_bag(path: str | Path, cfg: Config | None = None, topics: Mapping[str
             if got == 0:
                 bad = f" with finite values ({skipped[key]} non-finite)" if skipped[key] else ""
                 raise BagError(f"bag {str(path)!r} has no messages on {topic}{bad}")
-        counts = {t: info.msgcount for t, info in bag.topics.items()}
         warnings = [bag.warning] if bag.warning else []
     if skipped["contact"] or skipped["state"]:
         warnings.append(f"bag {str(path)!r}: skipped {skipped['contact'] + skipped['state']} messages with NaN or "
                         f"infinite values ({skipped['contact']} on {contact_topic}, {skipped['state']} on "
                         f"{state_topic}); analysed the finite ones")
-    read = {"contact": stream.n_contact, "state": stream.n_state}
+    timing = None
+    if mode == "realtime":
+        timing = _recorded_timing(path, final)
+        if final is None:
+            warnings.append(f"bag {str(path)!r} holds no timing verdict (the plant's final /diagnostics): a plant "
+                            "killed before its run ended, or recorded before plants recorded it")
+    read = {"contact": stream.n_contact, "state": stream.n_state, **({"sensor": stream.n_sensor} if sensor_topic
+                                                                       else {})}
     return BagAnalysis(path, run_cfg, source, {k: v for k, v in found.items() if v}, counts, stream, read, skipped,
-                       warnings)
+                       warnings, timing, decimation)
+
+
+def _sensor_index(names, path: Path, topic: str) -> tuple[int, int]:
+    """Indices of rotor_x and rotor_y (interface.SENSOR_JOINTS) in an amb/sensor message."""
+    names = list(names)
+    try:
+        return names.index(I.SENSOR_JOINTS[0]), names.index(I.SENSOR_JOINTS[1])
+    except ValueError:
+        raise BagError(f"bag {str(path)!r}: {topic} joints {names} lack one of {list(I.SENSOR_JOINTS[:2])}") from None
 
 
 def _joint_index(names, path: Path, topic: str) -> tuple[int, int, int, int, int | None]:

@@ -116,7 +116,7 @@ REPORT_COLUMNS = (("outcome", "outcome", None), ("peak [kN]", "peak_contact_forc
                   ("orbit radius [mm]", "orbit_radius_m", 1e3), ("sync amplitude [mm]", "sync_amplitude_m", 1e3),
                   ("max displacement [mm]", "max_displacement_m", 1e3),
                   ("stator contact at [s]", "stator_contact_time_s", 1.0), ("ticks", "ticks", None),
-                  ("time [s]", "sim_time_s", 1.0))
+                  ("time [s]", "sim_time_s", 1.0), ("realtime timing", "timing", None))
 
 
 def report_markdown(analyses, names, labels, figures, flash) -> str:
@@ -126,7 +126,7 @@ def report_markdown(analyses, names, labels, figures, flash) -> str:
         s = a.summary()
         cells = []
         for _, key, scale in REPORT_COLUMNS:
-            v = s[key]
+            v = s.get(key)       # timing: realtime bags only
             cells.append("never" if v is None and key == "stator_contact_time_s"
                          else "n/a" if v is None or isinstance(v, float) and not math.isfinite(v)
                          else f"{v * scale:.4g}" if scale is not None else str(v))

@@ -5,14 +5,25 @@ contact episodes from the per-tick contact share, a ring buffer of the last ``si
 the end-window quantities, the phase lag of the synchronous vector per window of ``sim.window`` seconds,
 and a trace for the figures of at most ``TRACE_POINTS`` buckets (the bucket doubles when full).
 
-What is read: amb/contact (one message per tick: f_c, peak force over the tick, share of the tick in
-contact), amb/state (true rotor and bearing positions, possibly every Nth tick) and amb/config (the
-plant's parameters as JSON). Times come from the header stamps: tick k = ``interface.tick_of(stamp)``.
+What is read: amb/contact (f_c at its tick, peak force and share in contact over its window: one tick,
+or with a decimation the ticks up to the next message, at most ``decimation``, runners.window), amb/state
+(true rotor and bearing positions, possibly every Nth tick), amb/sensor (the sensor's reading every tick;
+fed only when amb/state is decimated: it bounds the last contact window and, for an ideal sensor, draws the
+orbit) and amb/config (the plant's parameters as JSON). Times come from the header stamps: tick k =
+``interface.tick_of(stamp)``. A window's span is known at the next message, so each is reduced one message
+late; the last at ``finish`` (up to the next multiple of the decimation, the run's sim.duration and the
+last amb/sensor tick).
 
 Relation to ``SimResult.summary()`` for the same run, recorded at every tick:
 - peak_contact_force_N, steady_contact_force_N, outcome, phase_lag_deg, orbit_radius_m,
   sync_amplitude_m, max_displacement_m, ticks, sim_time_s: the same numbers (the same samples and
   the same formulas; differences are floating-point summation order only).
+- with a decimation (realtime): ticks, sim_time_s, peak_contact_force_N and contact_episodes are the same
+  too, since a window is in contact at all of its ticks or at none (runners.window); steady_contact_force_N
+  and the outcome's contact share weigh each window's first-tick force and mean share by its span; the
+  end-window orbit figures come from amb/state's samples (estimates); max_displacement_m and
+  stator_contact_time_s from amb/sensor when it is ideal (the true displacement every tick: the same
+  numbers). The figure's force trace is then the windows' peak force.
 - contact_episodes: counted at tick resolution from the contact share (an episode starts at a tick with
   share > 0 after one with share 0 and ends at the next tick with share 0). The kernel detects contact
   at substep starts and interpolates onset and end between them, so two kernel episodes separated by
@@ -21,9 +32,9 @@ Relation to ``SimResult.summary()`` for the same run, recorded at every tick:
   start_s is the start of the first tick in contact, end_s the end of the last one (None if ongoing).
 - in_contact_at_end: the last tick is in contact for all of it, or contact began during it.
 - friction_energy_J: null (the bag has the contact force, not the slip speed it did its work at).
-- stator_contact, stator_contact_time_s: the first amb/state sample at c_m or beyond, its time interpolated
-  from the sample before as results.stator_crossing does on the record (the same number when amb/state has
-  every tick; between the samples kept otherwise).
+- stator_contact, stator_contact_time_s: the first rotor sample (amb/state's, or amb/sensor's as above) at c_m
+  or beyond, its time interpolated from the sample before as results.stator_crossing does on the record
+  (the same number when the samples are every tick; between the samples kept otherwise).
 - wall_time_s and realtime_factor: a bag holds logical time only, so both are NaN (null in JSON).
 """
 
@@ -37,27 +48,38 @@ from ..events import classify
 from ..frames import phase_lag_deg, synchronous_vector
 from ..params import Config
 from ..results import crossing_time, race_spinup, validity_flags
+from ..simulator import ticks_of
 
 TRACE_POINTS = 20000  # bound on the figure trace (buckets)
 MAX_EPISODES = 100000  # episodes kept in the list (all are counted)
 
 
 class TouchdownStream:
-    """The streaming state of one bag's analysis; feed ``contact()`` and ``state()`` in time order."""
+    """The streaming state of one bag's analysis; feed ``contact()``, ``state()`` and ``sensor()`` in time
+    order, then ``finish()``. ``decimation``: the longest amb/contact window [ticks] (1: one per tick);
+    ``orbit_from_sensor``: the rotor's orbit, largest displacement and stator contact from ``sensor()``
+    instead of ``state()``."""
 
-    def __init__(self, cfg: Config, trace_points: int = TRACE_POINTS):
+    def __init__(self, cfg: Config, trace_points: int = TRACE_POINTS, decimation: int = 1,
+                 orbit_from_sensor: bool = False):
         self.cfg = cfg
         self.rate = float(cfg["sim.rate_hz"])
         self.dt = 1.0 / self.rate  # as the kernel: t_k = k * dt
         self.omega, self.phi = float(cfg["Omega"]), float(cfg["phi"])
         self.window = float(cfg["sim.window"])
+        self.every, self.orbit_from_sensor = int(decimation), orbit_from_sensor
+        self.run_ticks = ticks_of(cfg)
+        self._pending: tuple[int, float, float, float] | None = None   # the window whose span is not known yet
         ring = int(math.ceil(self.window * self.rate)) + 4
         self.c_k = np.full(ring, -1, dtype=np.int64)
         self.c_f = np.zeros(ring)
         self.c_share = np.zeros(ring)
+        self.c_span = np.zeros(ring, dtype=np.int64)
         self.s_k = np.full(ring, -1, dtype=np.int64)
         self.s_pos = np.zeros((ring, 4))
-        self.n_contact = self.n_state = 0
+        self.n_contact = self.n_state = self.n_sensor = self.n_ticks = 0
+        self.sensor_end = 0       # one past the last amb/sensor tick
+        self._rotor_prev = (math.nan, math.nan)   # time [s] and radius [m] of the previous rotor sample
         self.peak = -math.inf
         self.max_disp = -math.inf
         self.c_m = float(cfg["c_m"])
@@ -80,7 +102,8 @@ class TouchdownStream:
         self.trace_points = int(trace_points) - int(trace_points) % 2
         self.stride = 1
         self.tr_f = np.full(self.trace_points, np.nan)
-        self.tr_txy = np.full((self.trace_points, 4), np.nan)   # t, x_r, y_r, race speed
+        self.tr_txy = np.full((self.trace_points, 3), np.nan)    # t, x_r, y_r of the bucket's first rotor sample
+        self.tr_race = np.full((self.trace_points, 2), np.nan)   # t, race speed of its first state sample
         # rolling model: the race's last speed and first time at 90 % of the rolling speed
         self.rolling = cfg["bearing.model"] == "rolling"
         self.race_w = math.nan
@@ -100,20 +123,32 @@ class TouchdownStream:
     def _halve(self) -> None:
         h = self.trace_points // 2
         f = np.fmax(self.tr_f[0::2], self.tr_f[1::2])
-        a, b = self.tr_txy[0::2], self.tr_txy[1::2]
-        txy = np.where(np.isnan(a[:, :1]), b, a)
         self.tr_f[:h], self.tr_f[h:] = f, np.nan
-        self.tr_txy[:h], self.tr_txy[h:] = txy, np.nan
+        for tr in (self.tr_txy, self.tr_race):
+            a, b = tr[0::2], tr[1::2]
+            tr[:h], tr[h:] = np.where(np.isnan(a[:, :1]), b, a), np.nan
         self.stride *= 2
 
     def contact(self, k: int, f_c: float, f_peak: float, share: float) -> None:
+        """amb/contact of the window from tick k: f_c at tick k, peak force [N] and share in contact over it."""
+        if self.every == 1:
+            self._window(k, f_c, f_peak, share, 1)
+            return
+        if self._pending is not None:
+            first = self._pending[0]
+            self._window(*self._pending, min(k - first, self.every - first % self.every))
+        self._pending = (k, f_c, f_peak, share)
+
+    def _window(self, k: int, f_c: float, f_peak: float, share: float, span: int) -> None:
+        """A contact window of ``span`` ticks from tick k."""
         j = self.n_contact % len(self.c_k)
-        self.c_k[j], self.c_f[j], self.c_share[j] = k, f_c, share
+        self.c_k[j], self.c_f[j], self.c_share[j], self.c_span[j] = k, f_c, share, span
         self.n_contact += 1
+        self.n_ticks += span
         if f_peak > self.peak:
             self.peak = f_peak
-        if k > self.last_k:
-            self.last_k = k
+        if k + span - 1 > self.last_k:
+            self.last_k = k + span - 1
         if share > 0.0:
             if not self.in_ep:
                 self.in_ep, self.ep_start, self.ep_peak = True, k, f_peak
@@ -123,8 +158,13 @@ class TouchdownStream:
             self._close_episode(k * self.dt)
         self.prev_share, self.last_share = self.last_share, share
         i = self._bucket(k)
-        if not f_c <= self.tr_f[i]:  # nan (empty) or larger
-            self.tr_f[i] = f_c
+        if self.every == 1:
+            if not f_c <= self.tr_f[i]:  # nan (empty) or larger
+                self.tr_f[i] = f_c
+            return
+        last = self._bucket(k + span - 1)       # may halve the buckets: the first one again
+        i = self._bucket(k)
+        np.fmax(self.tr_f[i:last + 1], f_peak, out=self.tr_f[i:last + 1])
 
     def _close_episode(self, end_s: float | None) -> None:
         self.in_ep = False
@@ -142,11 +182,8 @@ class TouchdownStream:
         self.s_k[j] = k
         self.s_pos[j] = (x_r, y_r, x_b, y_b)
         self.n_state += 1
-        r = math.hypot(x_r, y_r)
-        if r > self.max_disp:
-            self.max_disp = r
-            if r >= self.c_m and self.stator_t != self.stator_t:  # the first sample at the stator (nan: none yet)
-                self._stator(k, r)
+        if not self.orbit_from_sensor:
+            self._rotor(k, x_r, y_r)
         if k > self.last_k:
             self.last_k = k
         t = k * self.dt
@@ -159,16 +196,28 @@ class TouchdownStream:
         self.win_v += -s * x_r + c * y_r
         self.win_n += 1
         i = self._bucket(k)
-        if math.isnan(self.tr_txy[i, 0]):
-            self.tr_txy[i] = (t, x_r, y_r, race)
+        if math.isnan(self.tr_race[i, 0]):
+            self.tr_race[i] = (t, race)
 
-    def _stator(self, k: int, r: float) -> None:
-        """The rotor reached c_m at the state sample of tick k (just stored): the crossing time from the one before."""
-        t0 = r0 = math.nan
-        if self.n_state >= 2:
-            j = (self.n_state - 2) % len(self.s_k)
-            t0, r0 = self.s_k[j] * self.dt, math.hypot(self.s_pos[j, 0], self.s_pos[j, 1])
-        self.stator_t = crossing_time(t0, r0, k * self.dt, r, self.c_m)
+    def sensor(self, k: int, x: float, y: float) -> None:
+        """amb/sensor's reading of tick k [m]: the end of the run's ticks, and the rotor's orbit if so told."""
+        self.n_sensor += 1
+        if k >= self.sensor_end:
+            self.sensor_end = k + 1
+        if self.orbit_from_sensor:
+            self._rotor(k, x, y)
+
+    def _rotor(self, k: int, x: float, y: float) -> None:
+        """The rotor at tick k [m]: largest displacement, stator contact, the orbit's trace."""
+        t, r = k * self.dt, math.hypot(x, y)
+        if r > self.max_disp:
+            self.max_disp = r
+            if r >= self.c_m and self.stator_t != self.stator_t:  # the first sample at the stator (nan: none yet)
+                self.stator_t = crossing_time(*self._rotor_prev, t, r, self.c_m)
+        self._rotor_prev = (t, r)
+        i = self._bucket(k)
+        if math.isnan(self.tr_txy[i, 0]):
+            self.tr_txy[i] = (t, x, y)
 
     def _emit_window(self, final: bool = False) -> None:
         if self.win_index is None or self.win_n == 0:
@@ -183,6 +232,12 @@ class TouchdownStream:
 
     # ------------------------------------------------------------------ results
     def finish(self) -> None:
+        if self._pending is not None:    # the last window: up to a multiple of the decimation, the run's end
+            first = self._pending[0]
+            end = min(first + self.every - first % self.every, max(self.run_ticks, first + 1),
+                      self.sensor_end if self.sensor_end > first else first + self.every)
+            self._window(*self._pending, end - first)
+            self._pending = None
         self._emit_window(final=True)
         self.win_index = None
         if self.in_ep:
@@ -202,9 +257,9 @@ class TouchdownStream:
         """(t [s], race speed [rad/s], f_c [N]) per bucket whose first state sample carried a race speed;
         f_c as in ``trace`` (nan where the bucket has no contact message)."""
         n = 0 if self.first_k is None else (self.last_k - self.first_k) // self.stride + 1
-        tw, f = self.tr_txy[:n], self.tr_f[:n]
-        ok = ~np.isnan(tw[:, 0]) & ~np.isnan(tw[:, 3])
-        return tw[ok, 0], tw[ok, 3], f[ok]
+        tw, f = self.tr_race[:n], self.tr_f[:n]
+        ok = ~np.isnan(tw[:, 0]) & ~np.isnan(tw[:, 1])
+        return tw[ok, 0], tw[ok, 1], f[ok]
 
     def trace(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(t [s], x_r [m], y_r [m], f_c [N]) per bucket that has both a state sample and a contact force;
@@ -216,7 +271,8 @@ class TouchdownStream:
 
     def summary(self) -> dict:
         nan = math.nan
-        tc, fc, share = self._ring(self.c_k, self.c_f, self.c_share)
+        tc, fc, share, span = self._ring(self.c_k, self.c_f, self.c_share, self.c_span)
+        fc, share = np.repeat(fc, span), np.repeat(share, span)     # per tick (a window's value over its span)
         ts, pos = self._ring(self.s_k, self.s_pos)
         if len(ts):
             sv = synchronous_vector(ts, pos[:, 0], pos[:, 1], self.omega, self.phi)
@@ -238,8 +294,8 @@ class TouchdownStream:
             "orbit_radius_m": radius,
             "sync_amplitude_m": amp,
             "max_displacement_m": float(self.max_disp) if self.n_state else nan,
-            "ticks": self.n_contact,
-            "sim_time_s": self.n_contact / self.rate,
+            "ticks": self.n_ticks,
+            "sim_time_s": self.n_ticks / self.rate,
             "wall_time_s": nan,
             "realtime_factor": nan,
             "friction_energy_J": nan,     # a bag has the normal force but not the slip speed

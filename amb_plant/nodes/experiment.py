@@ -165,7 +165,8 @@ def run_experiment(cfg: Config, mode: str = "lockstep", plant_params: dict | Non
                       f"(ROS_DOMAIN_ID={env.get('ROS_DOMAIN_ID', '0')})", file=sys.stderr)
             procs["plant"] = subprocess.Popen(node_command("plant", params, ns), env=env,
                                               stdout=logs["plant"], stderr=subprocess.STDOUT)
-            lost = _follow(procs, cfg, progress, f"{ns.rstrip('/')}/{I.PLANT_NODE}: plant", tolerate_controller_loss)
+            lost = _follow(procs, cfg, progress, f"{ns.rstrip('/')}/{I.PLANT_NODE}{I.PLANT_STATUS}",
+                           tolerate_controller_loss)
         except KeyboardInterrupt:
             print("amb: interrupted: stopping the plant (it writes what it has)", file=sys.stderr)
         finally:

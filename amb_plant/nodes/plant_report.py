@@ -25,7 +25,7 @@ class PlantReport:
 
     def __init__(self, node):
         self.node = node
-        self.status_name = f"{node.get_fully_qualified_name()}: plant"
+        self.status_name = node.get_fully_qualified_name() + I.PLANT_STATUS
         self.diagnostics = Diagnostics(node, self.status_name)
         self.bag_stats: dict = {}     # the recorder's counts (recorder.Recorder.stats), kept after it closed
         self.age_noted = False        # the designed-delay warning is logged (once per node)
