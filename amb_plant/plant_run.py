@@ -93,11 +93,14 @@ class PlantRun:
         self.plant.record(row)
         return row
 
-    def end_tick(self, row: np.ndarray, command: tuple[float, float]) -> None:
-        """Hold ``command`` [V] over the tick, complete its row and check the run's end."""
+    def end_tick(self, row: np.ndarray, command: tuple[float, float]) -> bool:
+        """Hold ``command`` [V] over the tick, complete its row and check the run's end; whether a contact
+        episode began during the tick (runners.window marks it)."""
+        episodes = self.plant.episode_count
         self.plant.step_recorded(row, *command)
         self.record.commit(self.plant.tick - 1)
         self.check_end()
+        return self.plant.episode_count != episodes
 
     def check_end(self) -> None:
         """The run ends when the integration diverged or sim.duration is reached."""

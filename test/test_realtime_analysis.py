@@ -161,3 +161,15 @@ def test_a_realtime_bag_shows_the_verdict_its_plant_recorded(case, tmp_path):
     out = analyze([with_verdict, without], tmp_path / "out")
     assert [d["summary"]["timing"] for d in out["bags"].values()] == ["lost", None]
     assert "| lost |" in (tmp_path / "out" / "report.md").read_text()
+
+
+@pytest.mark.parametrize("sets", [["beta=90", "V=0.2"], ["beta=45", "V=0.3"], ["beta=135", "V=0.1"]])
+def test_episodes_less_than_a_tick_apart_are_counted_from_their_marks(sets, tmp_path):
+    """Runs with two contact episodes less than a free tick apart (found by a sweep of beta and V): at tick
+    resolution they are one; a decimated bag marks the second (runners.window), so its analysis counts the
+    kernel's episodes."""
+    result = simulate(Config.load(CASE, sets + ["sim.duration=0.1", "sim.window=0.05"]))
+    touching = result["contact"] > 0
+    assert np.count_nonzero(touching[1:] & ~touching[:-1]) + touching[0] == result.episode_count - 1
+    s = analyze_bag(realtime_bag(result, tmp_path / "bag")).summary()
+    assert s["contact_episodes"] == result.episode_count and s["ticks"] == result.ticks

@@ -1,6 +1,7 @@
 """Recorded experiments over ROS 2: one sensor and one command per tick, analysis = headless core,
 the same bag from MCAP and sqlite3, a deterministic lockstep, and SIGTERM leaving a complete bag."""
 
+import json
 import signal
 import subprocess
 import sys
@@ -126,3 +127,25 @@ def test_sigterm_during_an_experiment_leaves_a_complete_bag(domain, tmp_path):
     assert n["/amb/contact"] == n["/amb/state"] > 100
     assert n["/amb/contact"] - 1 <= n["/amb/command"] <= n["/amb/contact"] + 1
     assert analyze_bag(bag).summary()["ticks"] == n["/amb/contact"]
+
+
+def test_a_realtime_bag_analyses_to_its_live_summary(domain, monkeypatch, tmp_path, capsys):
+    """The case study in realtime (amb/contact and amb/state every 10 ticks, amb/sensor every tick): `amb
+    analyze --json` of its bag against the plant's own summary (summary_path): ticks, logical time, peak
+    force and episodes equal, and the timing verdict the plant recorded before closing the bag."""
+    from amb_plant.cli import main
+
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
+    cfg = Config.load("config/case_study.yaml", ["sim.duration=0.4", "sim.window=0.1"])
+    live = run_experiment(cfg, "realtime", bag=tmp_path / "rt")
+    assert live["end"] == "completed" and live["bag_dropped_messages"] == 0
+    assert main(["analyze", str(tmp_path / "rt"), "--json", "--out", str(tmp_path / "out")]) == 0
+    got = json.loads(capsys.readouterr().out)["bags"]["rt"]
+    s = got["summary"]
+    assert got["decimation"] == {"contact": 10, "state": 10} and got["counts"]["/amb/sensor"] == 4000
+    assert s["ticks"] == live["ticks"] == 4000 and s["sim_time_s"] == live["sim_time_s"]
+    assert s["peak_contact_force_N"] == live["peak_contact_force_N"]
+    assert s["contact_episodes"] == live["contact_episodes"] >= 1
+    assert s["max_displacement_m"] == live["max_displacement_m"]
+    assert s["timing"] == live["timing"] and s["timing_reasons"] == live["timing_reasons"]
+    assert s["late_share"] == live["late_share"] and s["answered_share"] == live["answered_share"]

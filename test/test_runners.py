@@ -289,3 +289,28 @@ def test_without_an_answering_controller_only_the_ticks_are_judged():
     assert run.summary()["timing"] == "lost"
     lockstep = drive("lockstep")[0].summary()
     assert "timing" not in lockstep and "timing_reasons" not in lockstep
+
+
+@pytest.mark.parametrize("mode", ["lockstep", "internal"])
+def test_windows_mark_an_episode_that_begins_within_a_tick_of_the_last(mode):
+    """beta = 90 deg, V = 0.2 m/s: two of its 17 contact episodes are less than a free tick apart (16 at
+    tick resolution). Windows of 10 ticks read as analysis.stream reads them give the kernel's 17, from the
+    ticks (lockstep) and from chunks (internal mode)."""
+    from amb_plant.analysis import TouchdownStream
+
+    cfg = Config.load("config/case_study.yaml", ["beta=90", "V=0.2", "sim.duration=0.1", "sim.window=0.05"])
+    run = PlantRun(cfg, mode)
+    clock = Clock()
+    port = Port(run, clock)
+    runner = build(mode, run, port, Settings(clock=clock, contact_decimation=10, publish_decimation=10), Log())
+    runner.start()
+    while not run.finished:
+        runner.step()
+    runner.finish()
+    touching = simulate(cfg)["contact"] > 0      # the same run headless (lockstep and internal equal it)
+    assert np.count_nonzero(touching[1:] & ~touching[:-1]) + touching[0] == 16 < run.plant.episode_count == 17
+    stream = TouchdownStream(cfg, decimation=10)
+    for k, f_c, peak, share in port.out:
+        stream.contact(k, f_c, peak, share)
+    stream.finish()
+    assert stream.episode_count == 17 and stream.n_ticks == run.n

@@ -19,16 +19,19 @@ Relation to ``SimResult.summary()`` for the same run, recorded at every tick:
   sync_amplitude_m, max_displacement_m, ticks, sim_time_s: the same numbers (the same samples and
   the same formulas; differences are floating-point summation order only).
 - with a decimation (realtime): ticks, sim_time_s, peak_contact_force_N and contact_episodes are the same
-  too, since a window is in contact at all of its ticks or at none (runners.window); steady_contact_force_N
-  and the outcome's contact share weigh each window's first-tick force and mean share by its span; the
-  end-window orbit figures come from amb/state's samples (estimates); max_displacement_m and
-  stator_contact_time_s from amb/sensor when it is ideal (the true displacement every tick: the same
-  numbers). The figure's force trace is then the windows' peak force.
-- contact_episodes: counted at tick resolution from the contact share (an episode starts at a tick with
-  share > 0 after one with share 0 and ends at the next tick with share 0). The kernel detects contact
-  at substep starts and interpolates onset and end between them, so two kernel episodes separated by
-  less than a whole free tick are one episode here: the count is at most the kernel's (equal for the
-  case study), and every kernel episode lies inside one of these, its onset at most one substep before.
+  too: a window is in contact at all of its ticks or at none, and one in contact that starts off a multiple
+  of the decimation after one in contact marks a new episode (runners.window: the kernel's count, with the
+  exceptions named there; episode times at tick resolution); steady_contact_force_N and the outcome's
+  contact share weigh each window's first-tick force and mean share by its span; the end-window orbit
+  figures come from amb/state's samples (estimates); max_displacement_m and stator_contact_time_s from
+  amb/sensor when it is ideal (the true displacement every tick: the same numbers). The figure's force
+  trace is then the windows' peak force.
+- contact_episodes, one message per tick: counted at tick resolution from the contact share (an episode
+  starts at a tick with share > 0 after one with share 0 and ends at the next tick with share 0). The
+  kernel detects contact at substep starts and interpolates onset and end between them, so two kernel
+  episodes separated by less than a whole free tick are one episode here: the count is at most the
+  kernel's (equal for the case study), and every kernel episode lies inside one of these, its onset at
+  most one substep before.
   start_s is the start of the first tick in contact, end_s the end of the last one (None if ongoing).
 - in_contact_at_end: the last tick is in contact for all of it, or contact began during it.
 - friction_energy_J: null (the bag has the contact force, not the slip speed it did its work at).
@@ -150,6 +153,8 @@ class TouchdownStream:
         if k + span - 1 > self.last_k:
             self.last_k = k + span - 1
         if share > 0.0:
+            if self.in_ep and self.every > 1 and k % self.every:    # a new episode's mark (runners.window)
+                self._close_episode(k * self.dt)
             if not self.in_ep:
                 self.in_ep, self.ep_start, self.ep_peak = True, k, f_peak
             elif f_peak > self.ep_peak:

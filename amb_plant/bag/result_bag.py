@@ -81,6 +81,7 @@ def write_result_bag(result: "SimResult", path: str | Path, storage: str = "mcap
     rows = result.rec.tolist()  # Python floats: the fields of a list row come 3x faster than of a numpy row
     n = len(rows)
     windows = Windows(int(contact_decimation), n)
+    onsets = set((result.episodes[:, 0] * rate).astype(int).tolist())   # ticks in which an episode began
     plant = {"contact_decimation": int(contact_decimation), "state_decimation": int(state_decimation),
              "sensor_decimation": 1}
     sensor, state = JointStateEncoder(I.SENSOR_JOINTS, I.FRAME_ID), JointStateEncoder(I.STATE_JOINTS, I.FRAME_ID)
@@ -97,7 +98,7 @@ def write_result_bag(result: "SimResult", path: str | Path, storage: str = "mcap
                 bag.write(COMMAND, ns, vector.encode(ns, *M.command_fields(rows[k + delay])))
             if k % state_decimation == 0:
                 bag.write(STATE, ns, state.encode(ns, *M.state_fields(row)))
-            for w in windows.add(k, row):
+            for w in windows.add(k, row, k in onsets):
                 first = I.stamp_ns(w.first, rate)
                 bag.write(CONTACT, first, vector.encode(first, *M.contact_fields(w.row, w.peak, w.share)))
     return Path(path)

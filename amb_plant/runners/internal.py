@@ -53,19 +53,28 @@ class Internal:
         self.port.send_sample(w.first, float(x), float(y))
         self.port.contact(w.first, w.row, w.peak, w.share)
 
+    def _onsets(self, k0: int, m: int, before: int) -> np.ndarray:
+        """Per row of the chunk from tick k0 (m rows): whether a contact episode began in it, from the start times
+        of the episodes after the first ``before`` (those the plant keeps: Plant.episode_table)."""
+        plant, out = self.run.plant, np.zeros(m, dtype=bool)
+        starts = plant.episodes[before:min(plant.episode_count, len(plant.episodes)), 0]
+        out[np.clip((starts * self.run.rate).astype(np.int64) - k0, 0, m - 1)] = True
+        return out
+
     def step(self) -> None:
         run = self.run
         k = run.plant.tick
         if run.queued_shock is not None:
             run.apply_queued_shock()
         rows = self.rows[:min(CHUNK, run.n - k)]
+        episodes = run.plant.episode_count
         self.loop.run(k, rows)
         m = self.loop.done - k        # fewer than asked if the state diverged
         rows = rows[:m]
         if m:
             run.record.commit_rows(k, rows)
             seen = getattr(self.loop, "seen", None)
-            for w in self.windows.add_rows(k, rows, None if seen is None else seen[:m]):
+            for w in self.windows.add_rows(k, rows, None if seen is None else seen[:m], self._onsets(k, m, episodes)):
                 self._send(w)
             for j in range(m):
                 self.port.outputs(k + j, rows[j])

@@ -55,9 +55,9 @@ class Lockstep:
         run.wall = self.settings.clock() - self.started
 
     def _end_tick(self, k: int, row, command: tuple[float, float]) -> None:
-        self.run.end_tick(row, command)
+        onset = self.run.end_tick(row, command)
         self.port.outputs(k, row)
-        for w in self.windows.add(k, row):
+        for w in self.windows.add(k, row, onset):
             self.port.contact(w.first, w.row, w.peak, w.share)
 
     def _await(self, k: int) -> tuple[float, float] | None:

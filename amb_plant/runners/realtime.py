@@ -115,9 +115,9 @@ class Realtime:
             self.log.info(f"controller answering again at tick {k}")
         age = p.age(k)
         run.timing.tick(lateness, age)
-        run.end_tick(row, command)
+        onset = run.end_tick(row, command)
         t_physics = clock()
-        self.waiting.append((k, row, self.windows.add(k, row)))
+        self.waiting.append((k, row, self.windows.add(k, row, onset)))
         if run.finished:
             self.stop()
         elif len(self.waiting) > self.lag_limit:

@@ -1,11 +1,15 @@
 """Decimated outputs: one message per window of at most N ticks, for the window's first tick, carrying the
 largest peak force and the mean contact share over the window (so no contact is missed by decimation).
 
-Windows start at multiples of N, at the first tick of a run, and where contact starts or ends: a tick in
-contact (share > 0) after one that is not, or the reverse, starts a window. Every window is therefore in
-contact at all of its ticks or at none, and the contact episodes read from the messages are those of the
-ticks however large N is (a change costs one message more). Windows end before the next multiple of N and
-may span chunks; a run that ends inside one (interrupted, reset) sends it through ``flush``.
+Windows start at multiples of N, at the first tick of a run, where contact starts or ends (a tick in
+contact, share > 0, after one that is not, or the reverse), and where a contact episode begins while the
+tick before was in contact too (a contact that ended and began again within a tick: kernel episodes are
+timed at substep resolution). Every window is therefore in contact at all of its ticks or at none, and a
+window in contact that starts off a multiple of N after one in contact marks a new episode; read that
+way, the messages give the kernel's episode count whatever N is (runs of 2 or more: analysis.stream),
+except where two episodes begin within one tick, or one begins at a multiple of N (its mark then goes on
+the next tick) and ends in that tick. Windows end before the next multiple of N and may span chunks; a
+run that ends inside one (interrupted, reset) sends it through ``flush``.
 """
 
 from __future__ import annotations
@@ -34,19 +38,29 @@ class Windows:
     def __init__(self, every: int, n: int):
         self.every, self.n = every, n
         self._open: list | None = None      # first tick, its row, peak, share sum, ticks, sensor reading, contact
+        self._touching = False              # the last tick added was in contact
+        self._mark_next = False             # an episode began at a multiple of N: mark it at the next tick
 
-    def add(self, k: int, row: np.ndarray) -> tuple[Window, ...]:
-        """Tick k's finished row; the windows it completes: none, one, or two (the window before a change of
-        contact, and tick k's own when it is the last before a multiple of N or of the run). every = 1: tick
-        k's window, without a copy."""
+    def _hidden(self, k: int, touching: bool, onset: bool) -> bool:
+        """Tick k starts a window for an episode that began while the tick before was in contact."""
+        hidden = (onset or self._mark_next) and touching and self._touching
+        self._mark_next = hidden and k % self.every == 0    # a multiple starts a window anyway: unmarked
+        self._touching = touching
+        return hidden and not self._mark_next
+
+    def add(self, k: int, row: np.ndarray, onset: bool = False) -> tuple[Window, ...]:
+        """Tick k's finished row (``onset``: a contact episode began during the tick); the windows it completes:
+        none, one, or two (the window before tick k's, and tick k's own when it is the last before a multiple
+        of N or of the run). every = 1: tick k's window, without a copy."""
         peak, share = float(row[L.R_FPEAK]), float(row[L.R_CONTACT])
         if self.every == 1:
             return (Window(k, row, peak, share),)
         done: tuple[Window, ...] = ()
         w = self._open
         touching = share > 0.0
-        if w is not None and w[6] != touching:    # contact started or ended: the window so far ends at k - 1
-            done = (self._close(),)
+        if self._hidden(k, touching, onset) or (w is not None and w[6] != touching):
+            if w is not None:                     # the window so far ends at k - 1
+                done = (self._close(),)
             w = None
         if w is None:                             # scalar bookkeeping: a real-time tick cannot afford numpy's
             w = self._open = [k, row.copy(), peak, share, 1, None, touching]
@@ -56,15 +70,24 @@ class Windows:
             return (*done, self._close())
         return done
 
-    def add_rows(self, k0: int, rows: np.ndarray, seen: np.ndarray | None = None) -> Iterator[Window]:
-        """Finished rows of ticks k0, k0 + 1, ... (and the sensor readings, rows of x, y, if given);
-        yields the windows they complete."""
+    def add_rows(self, k0: int, rows: np.ndarray, seen: np.ndarray | None = None,
+                 onsets: np.ndarray | None = None) -> Iterator[Window]:
+        """Finished rows of ticks k0, k0 + 1, ... (and the sensor readings, rows of x, y, and per row whether a
+        contact episode began in it, if given); yields the windows they complete."""
         dec, j, m = self.every, 0, len(rows)
         touching = rows[:, L.R_CONTACT] > 0.0
-        cuts = np.append(np.flatnonzero(touching[1:] != touching[:-1]) + 1, m)   # rows where contact changes
+        starts = np.zeros(m, dtype=bool)     # rows that start a window besides the multiples of N
+        starts[1:] = touching[1:] != touching[:-1]
+        if dec > 1 and (self._mark_next or (onsets is not None and onsets.any())):
+            flags = onsets if onsets is not None else np.zeros(m, dtype=bool)
+            for i in range(m):                # rare (a chunk in which an episode began): tick by tick
+                starts[i] |= self._hidden(k0 + i, bool(touching[i]), bool(flags[i]))
+        elif m:
+            self._touching = bool(touching[-1])
+        cuts = np.append(np.flatnonzero(starts), m)
         while j < m:
             k = k0 + j
-            if self._open is not None and self._open[6] != touching[j]:
+            if self._open is not None and (self._open[6] != touching[j] or starts[j]):
                 yield self._close()
             if self._open is None:
                 self._open = [k, rows[j].copy(), 0.0, 0.0, 0, None if seen is None else (seen[j, 0], seen[j, 1]),
