@@ -55,7 +55,6 @@ KEYS = ("lateness_p50_s", "lateness_p99_s", "lateness_max_s", "late_share", "com
 RUN_KEYS = (*KEYS, "answered_share", "ticks_per_s", "timing", "timing_reasons")
 
 
-VERDICTS = ("held", "degraded", "lost")
 VERDICT_LEVEL = {"held": "OK", "degraded": "WARN", "lost": "ERROR"}   # a verdict as a /diagnostics level
 
 
