@@ -21,7 +21,7 @@ from __future__ import annotations
 from collections import deque
 
 from .port import Log, Port, Settings
-from .window import Windows
+from .window import Window, Windows
 
 SERVE_MARGIN = 30e-6   # s: slack work only while the next tick is at least this far away
 STARVE_LIMIT = 0.01    # s: the longest a loop that is behind goes without serving
@@ -38,7 +38,7 @@ class Realtime:
         self.started = 0.0
         self.last_valid = (0, 0.0)      # protocol.valid count and the wall time it last changed
         self.served = 0.0               # wall time of the last Port.serve
-        self.waiting: deque = deque()   # (k, row, windows completed) of ticks whose messages are not out yet
+        self.waiting: deque = deque()   # messages not out yet, one slack step each: (k, row) or a Window
         self.lag_limit = min(LAG_LIMIT, len(run.record.rows) - 2)   # a waiting tick's row is still in the record
 
     def start(self) -> None:
@@ -54,10 +54,11 @@ class Realtime:
             self._send_one()
 
     def _send_one(self) -> None:
-        k, row, windows = self.waiting.popleft()
-        self.port.outputs(k, row)
-        for w in windows:
-            self.port.contact(w.first, w.row, w.peak, w.share)
+        item = self.waiting.popleft()
+        if isinstance(item, Window):
+            self.port.contact(item.first, item.row, item.peak, item.share)
+        else:
+            self.port.outputs(*item)
 
     def _slack(self) -> None:
         """One step of slack work (module doc)."""
@@ -117,7 +118,8 @@ class Realtime:
         run.timing.tick(lateness, age)
         onset = run.end_tick(row, command)
         t_physics = clock()
-        self.waiting.append((k, row, self.windows.add(k, row, onset)))
+        self.waiting.append((k, row))
+        self.waiting.extend(self.windows.add(k, row, onset))
         if run.finished:
             self.stop()
         elif len(self.waiting) > self.lag_limit:
