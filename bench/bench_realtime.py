@@ -1,8 +1,12 @@
 """Benchmark (not a test): realtime mode at 10 kHz, the project's plant against a bare rclpy loop doing the
 same I/O, all in one command. It reports; it asserts nothing (exit code 0 whatever the figures).
 
-    python bench/bench_realtime.py [--seconds 10] [--cases bare,pair,pair-reliable,no-dds,plant,experiment]
-                                   [--no-pin]
+    python bench/bench_realtime.py [--seconds 10] [--rounds 1]
+                                   [--cases bare,pair,pair-reliable,no-dds,plant,experiment,external] [--no-pin]
+
+``--rounds N`` runs the chosen cases N times in turn (so that a pair and the project's run alternate) and
+checks the targets on the medians. Every case runs on the Fast DDS profile the nodes load
+(amb_plant/nodes/fastdds.xml: shared memory and UDP on 127.0.0.1 only), the bare ones included.
 
 Cases (one table row each; --cases selects a subset, default all):
 
@@ -35,7 +39,14 @@ Cases (one table row each; --cases selects a subset, default all):
   (``python -m amb_plant.nodes.plant_node --ros-args -p mode:=realtime -p wait_for_controller:=false
   -p exit_at_end:=true -p summary_path:=... -p sim.duration:=SECONDS``); figures from its JSON summary.
 - ``experiment``: the project's plant and controller, ``run_experiment(cfg, "realtime")`` as
-  bench/bench_ros.py calls it; figures from the summary it returns.
+  bench/bench_ros.py calls it (so scheduled as ``amb experiment`` schedules them: the loop on the last CPU,
+  the plant's DDS threads SCHED_FIFO where permitted, the controller at nice 5 on the other CPUs); figures
+  from the summary it returns. Below its row: the plant loop's calls timed per tick (plant parameter
+  probe_path, amb_plant.tick_probe): p50/p99 of each call, the ticks whose calls overran the period charged
+  to their longest call, how many of those found the loop's thread blocked (it slept: a lock) or
+  preempted, and our controller's CPU per answer and share of a core (its own report).
+- ``external``: the same with examples/external_controller.py (a plain rclpy executor callback, realtime
+  QoS) as the controller.
 A project case that fails (the node not ready: an unknown parameter, ...) prints the reason in its row
 and the bench goes on; summary keys missing print "-" and are named at the end of the row.
 
