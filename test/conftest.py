@@ -18,8 +18,8 @@ def procs(domain, tmp_path):
 
 
 @pytest.fixture
-def client(domain):
-    c = Client(domain)
+def client(domain, procs):
+    c = Client(domain, procs)
     yield c
     c.close()
 

@@ -1,5 +1,7 @@
 """Helpers for tests that start ROS nodes: DDS kept on loopback, a fresh domain per test, every process
-started here stopped by its own pid, and a small client node for services, topics and parameters."""
+started here stopped by its own pid, a process's log shown when it dies, and a small client node for
+services, topics and parameters.
+"""
 
 from __future__ import annotations
 
@@ -18,6 +20,8 @@ import yaml
 ROOT = Path(__file__).resolve().parent.parent
 _BASE = int(os.environ.get("ROS_DOMAIN_ID") or random.randint(1, 100))
 _NEXT = itertools.count(1)
+CRASHES = {signal.SIGSEGV, signal.SIGABRT, signal.SIGBUS, signal.SIGFPE, signal.SIGILL}
+LOG_TAIL = 3000     # characters of a process's log shown when it dies
 
 
 def new_domain() -> int:
@@ -32,16 +36,18 @@ def ros_env(domain: int) -> dict:
 
 
 class Processes:
-    """Processes started by one test; ``stop_all`` ends each by its pid (SIGINT, then SIGKILL)."""
+    """Processes started by one test, each with its log (``name``.log in the test's tmp_path); ``stop_all``
+    ends each by its pid (SIGINT, then SIGKILL) and reports any that crashed."""
 
     def __init__(self, domain: int, tmp: Path):
         self.domain, self.tmp, self.procs = domain, tmp, []
 
     def start(self, argv: list[str], name: str, env: dict | None = None, cwd: Path = ROOT) -> subprocess.Popen:
-        log = open(self.tmp / f"{name}.log", "w")
-        p = subprocess.Popen(argv, env={**ros_env(self.domain), **(env or {})}, stdout=log, stderr=subprocess.STDOUT,
-                             cwd=cwd)
-        p.log_path = self.tmp / f"{name}.log"
+        path = self.tmp / f"{name}.log"
+        with open(path, "w") as log:
+            p = subprocess.Popen(argv, env={**ros_env(self.domain), **(env or {})}, stdout=log,
+                                 stderr=subprocess.STDOUT, cwd=cwd)
+        p.name, p.log_path = name, path
         self.procs.append(p)
         return p
 
@@ -53,6 +59,8 @@ class Processes:
                            str(path)], name or which)
 
     def stop_all(self) -> None:
+        """SIGINT to every process still running, SIGKILL to any not ended 10 s later; then an AssertionError
+        if any of them crashed (SIGSEGV, SIGABRT, ...), at any time: a crash is a defect, also at shutdown."""
         for p in self.procs:
             if p.poll() is None:
                 p.send_signal(signal.SIGINT)
@@ -62,17 +70,56 @@ class Processes:
             except subprocess.TimeoutExpired:
                 p.kill()
                 p.wait()
+        crashes = [ended(p) for p in self.procs if crashed(p)]
+        if crashes:
+            raise AssertionError("\n".join(crashes))
+
+    def check_crashes(self) -> None:
+        """AssertionError naming the first process that has crashed so far, with its log."""
+        for p in self.procs:
+            if crashed(p):
+                raise AssertionError(ended(p))
+
+    def ended_ones(self) -> str:
+        """How each process that has ended ended, with its log (for a timeout's message)."""
+        return "".join(f"\n{ended(p)}" for p in self.procs if p.poll() is not None)
 
 
 def log_of(p: subprocess.Popen) -> str:
     return Path(p.log_path).read_text()
 
 
-def wait_exit(p: subprocess.Popen, timeout: float) -> int:
+def how(code: int) -> str:
+    """A return code in words: "exit code 3", or "killed by SIGSEGV" when it is negative (a signal)."""
+    if code < 0:
+        try:
+            return f"killed by {signal.Signals(-code).name}"
+        except ValueError:
+            return f"killed by signal {-code}"
+    return f"exit code {code}"
+
+
+def crashed(p: subprocess.Popen) -> bool:
+    """``p`` has ended by a signal of CRASHES."""
+    return p.poll() is not None and -p.returncode in CRASHES
+
+
+def ended(p: subprocess.Popen) -> str:
+    """How ``p`` ended, and the end of its log: a crashed node's log ends with faulthandler's Python stack
+    (runtime.run_node), unless it crashed after the interpreter had shut down."""
+    return f"{p.name} (pid {p.pid}) {how(p.returncode)}; the end of its log:\n{log_of(p)[-LOG_TAIL:]}"
+
+
+def wait_exit(p: subprocess.Popen, timeout: float, expected: int = 0) -> None:
+    """Wait up to ``timeout`` s for ``p`` to end with the return code ``expected``; AssertionError if it does
+    not end, or ends otherwise, saying how (the signal, if it was killed) with the end of its log."""
     try:
-        return p.wait(timeout)
+        p.wait(timeout)
     except subprocess.TimeoutExpired:
-        raise AssertionError(f"process did not end within {timeout} s; log:\n{log_of(p)[-3000:]}") from None
+        raise AssertionError(f"{p.name} did not end within {timeout} s; the end of its log:\n"
+                             f"{log_of(p)[-LOG_TAIL:]}") from None
+    if p.returncode != expected:
+        raise AssertionError(f"expected {how(expected)}, but {ended(p)}")
 
 
 def read_json(path: Path, timeout: float = 30.0) -> dict:
@@ -85,9 +132,10 @@ def read_json(path: Path, timeout: float = 30.0) -> dict:
 
 
 class Client:
-    """An rclpy node in the test's domain (its own context) to call services and set parameters."""
+    """An rclpy node in the test's domain (its own context) to call services and set parameters. Its waits
+    end at once when one of ``procs`` crashes, and say how those that have ended ended when they time out."""
 
-    def __init__(self, domain: int):
+    def __init__(self, domain: int, procs: Processes | None = None):
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
 
@@ -98,6 +146,7 @@ class Client:
         self.node = rclpy.create_node("amb_test_client", context=self.context)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
+        self.procs = procs
 
     def call(self, srv_type, name: str, request=None, timeout: float = 20.0, attempts: int = 3):
         """Call and wait for the answer. The request is sent again (``attempts`` in all) if no answer comes
@@ -107,14 +156,15 @@ class Client:
         client = self.node.create_client(srv_type, name)
         try:
             if not client.wait_for_service(timeout_sec=timeout):
-                raise AssertionError(f"service {name} not available within {timeout} s")
+                raise AssertionError(f"service {name} not available within {timeout} s" + self._ended())
             for _ in range(attempts):
                 future = client.call_async(request or srv_type.Request())
                 self.executor.spin_until_future_complete(future, timeout_sec=timeout / attempts)
                 if future.done():
                     return future.result()
                 client.remove_pending_request(future)
-            raise AssertionError(f"service {name} did not answer within {timeout} s ({attempts} requests)")
+            raise AssertionError(f"service {name} did not answer within {timeout} s ({attempts} requests)"
+                                 + self._ended())
         finally:
             self.node.destroy_client(client)
 
@@ -124,9 +174,11 @@ class Client:
 
         client = AsyncParameterClient(self.node, node)
         if not client.wait_for_services(timeout_sec=timeout):
-            raise AssertionError(f"parameter services of {node} not available")
+            raise AssertionError(f"parameter services of {node} not available" + self._ended())
         future = client.set_parameters([Parameter(k, value=v) for k, v in values.items()])
         self.executor.spin_until_future_complete(future, timeout_sec=timeout)
+        if not future.done():
+            raise AssertionError(f"{node} did not answer set_parameters within {timeout} s" + self._ended())
         return future.result().results
 
     def plant_statuses(self) -> list:
@@ -142,13 +194,19 @@ class Client:
         return seen
 
     def spin_until(self, predicate, timeout: float, what: str):
+        """Spin until ``predicate()`` is true (returned), for at most ``timeout`` s."""
         end = time.time() + timeout
         while time.time() < end:
             value = predicate()
             if value:
                 return value
+            if self.procs is not None:
+                self.procs.check_crashes()
             self.executor.spin_once(timeout_sec=0.05)
-        raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+        raise AssertionError(f"timed out after {timeout} s waiting for {what}" + self._ended())
+
+    def _ended(self) -> str:
+        return self.procs.ended_ones() if self.procs is not None else ""
 
     def close(self) -> None:
         self.node.destroy_node()

@@ -52,7 +52,7 @@ def test_a_second_controller_on_the_topics_is_flagged(procs, client, tmp_path):
 
     client.spin_until(both_seen, 90.0, "both controllers' answers")
     plant.send_signal(signal.SIGINT)
-    assert wait_exit(plant, 30.0) == 0
+    wait_exit(plant, 30.0)
     s = read_json(summary)
     assert s["interference"] is True and s["command_publishers_max"] == 2 and s["duplicate_commands"] > 0
     assert "interference" in log_of(plant)
@@ -85,7 +85,7 @@ def test_a_killed_controller_is_reported_and_a_restarted_one_regains_lockstep(pr
     client.spin_until(lambda: "lockstep resumed" in log_of(plant), 60.0, "lockstep with the new controller")
     tick = state()["tick"]
     plant.send_signal(signal.SIGINT)
-    assert wait_exit(plant, 30.0) == 0
+    wait_exit(plant, 30.0)
     s = read_json(summary)
     assert s["controller_lost"] is True and len(s["controller_losses"]) == 1
     loss = s["controller_losses"][0]
@@ -110,7 +110,7 @@ def test_a_dead_controller_is_reported_in_realtime(procs, client, tmp_path):
     controller.wait(10)
     client.spin_until(lambda: "controller lost" in log_of(plant), 30.0, "the plant noticing the loss")
     plant.send_signal(signal.SIGINT)
-    assert wait_exit(plant, 30.0) == 0
+    wait_exit(plant, 30.0)
     s = read_json(summary)
     assert s["controller_lost"] is True and s["missing_commands"] > 0
 
@@ -155,13 +155,14 @@ def test_controller_gains_apply_live(procs, client):
 
 def test_parameter_errors_at_start_and_at_run_time(procs, client):
     bad = procs.node("plant", {"rotor.mass": -1.0}, name="negative")
-    assert wait_exit(bad, 30.0) == BAD_INPUT
+    wait_exit(bad, 30.0, BAD_INPUT)
     log = log_of(bad)
     assert "rotor.mass" in log and "out of range" in log and "Traceback" not in log
     for name, params, words in (("quantum", {"sensor.quantum": 1e-320}, "sensor.quantum"),
                                 ("path", {"summary_path": 42}, "summary_path")):
         bad = procs.node("plant", params, name=name)
-        assert wait_exit(bad, 30.0) == BAD_INPUT and words in log_of(bad), log_of(bad)
+        wait_exit(bad, 30.0, BAD_INPUT)
+        assert words in log_of(bad), log_of(bad)
     procs.node("plant", {"sim.duration": 1000.0, "start_paused": True}, name="plant")
     refused = client.set_parameters("/plant", {"k_b": 3e8})
     assert not refused[0].successful and "bearing.stiffness" in refused[0].reason
@@ -189,14 +190,15 @@ def test_internal_mode_with_a_huge_publish_decimation_allocates_nothing_big(doma
 def test_plant_syntax_of_the_readme_reaches_ros(procs):
     """`amb plant --ros-args -p key:=value` (issue 8.8): a bad value must come back as the node's own error."""
     p = procs.start([sys.executable, "-m", "amb_plant.cli", "plant", "--ros-args", "-p", "rotor.mass:=-1.0"], "cli")
-    assert wait_exit(p, 30.0) == BAD_INPUT and "rotor.mass" in log_of(p) and "unrecognized" not in log_of(p)
+    wait_exit(p, 30.0, BAD_INPUT)
+    assert "rotor.mass" in log_of(p) and "unrecognized" not in log_of(p)
 
 
 def test_external_controller_example_stops_quietly_on_ctrl_c(procs):
     p = procs.start([sys.executable, "examples/external_controller.py"], "external")
     time.sleep(3.0)
     p.send_signal(signal.SIGINT)
-    assert wait_exit(p, 30.0) == 0
+    wait_exit(p, 30.0)
     assert "Traceback" not in log_of(p)
 
 
@@ -207,7 +209,7 @@ def test_a_diverging_lockstep_run_stops_with_its_own_outcome(procs, tmp_path):
     plant = procs.node("plant", {"sim.substeps": 1, "sim.duration": 0.3, "sim.window": 0.1, "exit_at_end": True,
                                  "summary_path": str(summary)})
     procs.node("controller", {})
-    assert wait_exit(plant, 60.0) == 3
+    wait_exit(plant, 60.0, 3)
     text = summary.read_text()
     assert "NaN" not in text and "Infinity" not in text
     s = json.loads(text)

@@ -81,7 +81,7 @@ def test_killing_the_controller_applies_the_timeout_policy(procs, client, tmp_pa
     client.spin_until(ticks, 60.0, "the plant running under control")
     controller.send_signal(signal.SIGKILL)
     controller.wait(10)
-    assert wait_exit(plant, 60.0) == 0
+    wait_exit(plant, 60.0)
     s = read_json(summary)
     assert s["end"] == "completed" and s["ticks"] == 50000
     assert s["missing_commands"] > 0
@@ -136,7 +136,7 @@ def test_external_controller_example_closes_the_loop(procs, tmp_path):
     plant = procs.node("plant", {**QUIET, "initial.x_r": 1e-4, "sim.duration": 0.3, "sim.window": 0.1,
                                  "exit_at_end": True, "summary_path": str(summary)})
     procs.start([sys.executable, "examples/external_controller.py"], "external")
-    assert wait_exit(plant, 60.0) == 0
+    wait_exit(plant, 60.0)
     s = read_json(summary)
     assert s["end"] == "completed" and s["commands"] == s["ticks"] == 3000 and s["missing_commands"] == 0
     # from 0.1 mm off centre its PD law brings the rotor back (uncontrolled, the bias stiffness would
@@ -146,10 +146,10 @@ def test_external_controller_example_closes_the_loop(procs, tmp_path):
 
 def test_unknown_and_out_of_range_parameters_stop_the_node_with_one_line(procs):
     bad = procs.node("plant", {"rotor.mas": 20.0}, name="unknown")
-    assert wait_exit(bad, 30.0) == 2
+    wait_exit(bad, 30.0, 2)
     assert "unknown parameter(s) rotor.mas" in log_of(bad)
     bad = procs.node("plant", {"c_r": 9e-4}, name="range")
-    assert wait_exit(bad, 30.0) == 2
+    wait_exit(bad, 30.0, 2)
     assert "c_r" in log_of(bad) and "c_m" in log_of(bad)
 
 
@@ -167,7 +167,7 @@ def test_realtime_mode_reports_lateness_and_command_age(procs, tmp_path):
     plant = procs.node("plant", {**QUIET, "mode": "realtime", "sim.duration": 0.2, "sim.window": 0.1,
                                  "exit_at_end": True, "summary_path": str(summary)})
     procs.node("controller", {**QUIET, "mode": "realtime"})
-    assert wait_exit(plant, 60.0) == 0
+    wait_exit(plant, 60.0)
     s = read_json(summary)
     assert s["mode"] == "realtime" and s["ticks"] == 2000 and s["commands"] > 0
     assert 0.0 <= s["lateness_p50_s"] <= s["lateness_p99_s"] <= s["lateness_max_s"] and 0.0 <= s["late_share"] <= 1.0
