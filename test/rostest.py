@@ -51,12 +51,14 @@ class Processes:
         self.procs.append(p)
         return p
 
-    def node(self, which: str, params: dict, name: str | None = None) -> subprocess.Popen:
-        """Start amb_plant's plant or controller node with ``params`` (a params file for /**)."""
+    def node(self, which: str, params: dict, name: str | None = None, command: list[str] | None = None
+             ) -> subprocess.Popen:
+        """Start amb_plant's plant or controller node with ``params`` (a params file for /**), by ``command``
+        (default: python -m amb_plant.nodes.<which>_node)."""
         path = self.tmp / f"{name or which}.yaml"
         path.write_text(yaml.safe_dump({"/**": {"ros__parameters": params}}))
-        return self.start([sys.executable, "-m", f"amb_plant.nodes.{which}_node", "--ros-args", "--params-file",
-                           str(path)], name or which)
+        command = command or [sys.executable, "-m", f"amb_plant.nodes.{which}_node"]
+        return self.start([*command, "--ros-args", "--params-file", str(path)], name or which)
 
     def stop_all(self) -> None:
         """SIGINT to every process still running, SIGKILL to any not ended 10 s later; then an AssertionError

@@ -1,13 +1,17 @@
-"""The plant as a lifecycle node, and a realtime recording with its decimations, over real DDS."""
+"""The plant as a lifecycle node (transitions, its teardown), and a realtime recording with its decimations,
+over real DDS."""
 
 import json
+import signal
+import sys
 
+import pytest
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState, GetState
 from std_srvs.srv import SetBool, Trigger
 
 from amb_plant.bag import BagReader
-from rostest import read_json, wait_exit
+from rostest import log_of, read_json, wait_exit
 
 QUIET = {"rotor.eccentricity": 0.0, "initial.x_r": 0.0, "initial.speed": 0.0}
 
@@ -46,6 +50,46 @@ def test_lifecycle_transitions_drive_the_run(procs, client, tmp_path):
     assert change(Transition.TRANSITION_CLEANUP) and state() == "unconfigured"
     s = read_json(summary)
     assert s["end"] == "cleaned up" and s["ticks"] >= held
+
+
+# the plant node as `python -m amb_plant.nodes.plant_node` runs it, then what is left in its process: the UDP
+# sockets still bound (those of a DDS participant that outlived the node) and the garbage collector's state
+PROBE = """
+import gc, os, socket, sys
+from amb_plant.nodes.plant_node import main
+code = main()
+bound = []
+for fd in map(int, os.listdir("/proc/self/fd")):
+    try:
+        sock = socket.socket(fileno=os.dup(fd))
+    except OSError:
+        continue
+    with sock:
+        address = sock.getsockname()
+    if sock.family in (socket.AF_INET, socket.AF_INET6) and address[1]:
+        bound.append(address[:2])
+print("bound after main:", sorted(bound), flush=True)
+print("gc after main:", gc.isenabled(), gc.get_freeze_count(), flush=True)
+sys.exit(code)
+"""
+
+
+@pytest.mark.parametrize("mode", ["internal", "realtime"])
+def test_a_plant_stopped_while_ticking_releases_its_participant_before_exit(procs, client, mode):
+    """Issue 16.6: rclpy's LifecycleNode holds the rcl node, and so the DDS participant, in its state machine
+    until the garbage collector frees the node, which a loop stopped while ticking had left disabled and
+    frozen; the participant then lived until exit(), where Fast DDS's static destructors deleted it after its
+    shared memory was gone, and the plant died of SIGSEGV now and then on Ctrl-C. Now the plant's finish
+    gives the collector back and its destroy_node releases the participant."""
+    plant = procs.node("plant", {**QUIET, "mode": mode, "wait_for_controller": False, "sim.duration": 1000.0},
+                       command=[sys.executable, "-c", PROBE])
+    client.spin_until(lambda: json.loads(client.call(Trigger, "/plant/contact_state").message)["tick"] > 1000, 60.0,
+                      "ticks")
+    plant.send_signal(signal.SIGINT)
+    wait_exit(plant, 30.0)
+    assert "run interrupted" in log_of(plant)
+    assert "bound after main: []" in log_of(plant), log_of(plant)
+    assert "gc after main: True 0" in log_of(plant), log_of(plant)
 
 
 def test_realtime_recording_honours_the_decimations(procs, tmp_path):

@@ -315,6 +315,9 @@ class PlantNode(LifecycleNode):
     def destroy_node(self) -> None:
         self.poller.close()
         super().destroy_node()
+        # rclpy's LifecycleNode holds the rcl node (so the DDS participant) in its state machine until gc frees it;
+        # left to exit(), the participant is deleted by Fast DDS's static destructors, which can crash (SIGSEGV)
+        self._state_machine.destroy_when_not_in_use()
 
 
 def main(args: list[str] | None = None) -> int:
