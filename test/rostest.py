@@ -124,6 +124,11 @@ def wait_exit(p: subprocess.Popen, timeout: float, expected: int = 0) -> None:
         raise AssertionError(f"expected {how(expected)}, but {ended(p)}")
 
 
+def values_of(status) -> dict:
+    """A DiagnosticStatus's values, by key (strings)."""
+    return {kv.key: kv.value for kv in status.values}
+
+
 def read_json(path: Path, timeout: float = 30.0) -> dict:
     end = time.time() + timeout
     while not path.is_file():

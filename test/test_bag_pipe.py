@@ -4,6 +4,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 
 import pytest
@@ -126,22 +127,30 @@ os.kill(os.getpid(), signal.SIGKILL)
 
 
 def test_drop_mode_never_blocks_and_counts_what_it_drops(tmp_path):
+    """The child is stopped throughout, so a write that waited for it would wait until SIGCONT: the writes
+    must all be done before (a bound on each write's time failed on a loaded machine, which may preempt any
+    call for tens of milliseconds)."""
     msgs = _sensor(20000)  # 3 MB of frames: more than the pipe (at most 1 MiB) and the buffer hold
     path, max_buffer = tmp_path / "bag", 64 * 1024
     pipe = BagPipe(path, topics=TOPICS, full="drop", max_buffer=max_buffer)
-    os.kill(pipe.pid, signal.SIGSTOP)
-    try:
-        slowest = 0.0
+
+    def write_all():
         for topic, t, data in msgs:
-            t0 = time.perf_counter()
             pipe.write(topic, t, data)
             pipe.flush()
-            slowest = max(slowest, time.perf_counter() - t0)
+
+    writer = threading.Thread(target=write_all)
+    os.kill(pipe.pid, signal.SIGSTOP)
+    try:
+        writer.start()
+        writer.join(120.0)
+        blocked = writer.is_alive()
         stats = pipe.stats()
     finally:
         os.kill(pipe.pid, signal.SIGCONT)
+    writer.join()
     pipe.close()
-    assert slowest < 0.05
+    assert not blocked, "a write waited for the stopped writer process"
     assert stats["dropped_messages"] > 0 and stats["messages"] + stats["dropped_messages"] == len(msgs)
     assert stats["max_backlog_bytes"] <= max_buffer and stats["backlog_bytes"] <= max_buffer
     # the child was stopped throughout, and the messages are of one size: the first ones were kept

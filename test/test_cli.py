@@ -1,9 +1,16 @@
 """The amb command line, run as a user would."""
 
+import fcntl
 import json
+import os
+import pty
+import re
+import select
 import signal
+import struct
 import subprocess
 import sys
+import termios
 import time
 
 import numpy as np
@@ -55,7 +62,7 @@ def test_sim_json_plot_and_out(tmp_path):
 ])
 def test_bad_input_is_one_line_naming_the_problem(args, words):
     proc = amb(*args, check=False)
-    assert proc.returncode == 2
+    assert proc.returncode == 2, proc.stderr
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("amb: error:")
     for w in words:
@@ -69,7 +76,7 @@ def strict_json(text: str):
 def test_a_diverged_run_exits_3_with_standard_json():
     # one RK4 substep per 100 us tick: h |lambda| = 7.2 for the bearing on its mount (test_guards)
     proc = amb("sim", "--set", "sim.substeps=1", "--json", check=False)
-    assert proc.returncode == 3
+    assert proc.returncode == 3, proc.stderr
     out = strict_json(proc.stdout)
     assert out["outcome"] == "diverged" and out["end"] == "diverged" and out["diverged_at_s"] > 0
     lines = proc.stderr.strip().splitlines()
@@ -83,20 +90,46 @@ def test_short_run_clamps_the_window_and_says_so():
     assert proc.stderr.startswith("amb: warning: sim.window = 0.1 s") and len(proc.stderr.splitlines()) == 1
 
 
-def test_ctrl_c_keeps_the_summary_and_exits_130():
-    # harmonic on: the law runs interpreted, 300 s of logical time take about a minute; the sim.substeps warning
-    # (7 < 8, still stable) is printed just before the run starts
-    proc = subprocess.Popen([sys.executable, "-m", "amb_plant.cli", "sim", "--json", "--duration", "300",
-                             "--set", "controller.harmonic=true", "--set", "sim.substeps=7"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    assert "sim.substeps = 7" in proc.stderr.readline()
-    time.sleep(3.0)  # past loading the kernel (the first tick), well before the end
-    proc.send_signal(signal.SIGINT)
-    out, _ = proc.communicate(timeout=60)
-    assert proc.returncode == 130
-    summary = strict_json(out)
+def test_ctrl_c_keeps_the_summary_and_exits_130(tmp_path):
+    """Ctrl-C once the progress bar (stderr on a terminal) counts ticks: a fixed wait could fall before the
+    first tick on a loaded machine or with the kernel not yet cached, and Ctrl-C then ends amb without a run.
+    Harmonic on: the law runs interpreted, 300 s of logical time take about a minute; the sim.substeps warning
+    (7 < 8, still stable) is printed just before the run starts."""
+    leader, follower = pty.openpty()
+    fcntl.ioctl(follower, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 120, 0, 0))   # tqdm draws nothing 0 wide
+    out = tmp_path / "out.json"
+    with open(out, "w") as stdout:
+        proc = subprocess.Popen([sys.executable, "-m", "amb_plant.cli", "sim", "--json", "--duration", "300",
+                                 "--set", "controller.harmonic=true", "--set", "sim.substeps=7"],
+                                stdout=stdout, stderr=follower)
+    os.close(follower)
+    terminal = b""
+    try:
+        end = time.monotonic() + 120
+        while not re.search(rb"[1-9][0-9]*/3000000", terminal):
+            assert proc.poll() is None and time.monotonic() < end, terminal.decode(errors="replace")
+            terminal += _read_some(leader)
+        proc.send_signal(signal.SIGINT)
+        while proc.poll() is None:      # what it writes after Ctrl-C is read, so that it never blocks on the terminal
+            terminal += _read_some(leader)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        proc.wait()
+        os.close(leader)
+    assert proc.returncode == 130, terminal.decode(errors="replace")
+    assert b"sim.substeps = 7" in terminal
+    summary = strict_json(out.read_text())
     assert summary["end"] == "interrupted" and 0 < summary["ticks"] < 3_000_000
     assert summary["controller_law"] == "pid+harmonic"
+
+
+def _read_some(fd: int) -> bytes:
+    """What the terminal ``fd`` has within 0.2 s (b"" if nothing)."""
+    try:
+        return os.read(fd, 65536) if select.select([fd], [], [], 0.2)[0] else b""
+    except OSError:      # EIO: the other end is closed
+        return b""
 
 
 def test_plot_title_names_the_overrides(monkeypatch, tmp_path):

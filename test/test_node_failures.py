@@ -13,7 +13,7 @@ from std_srvs.srv import SetBool, Trigger
 from amb_plant import Config, simulate
 from amb_plant.exitcodes import BAD_INPUT, CONTROLLER_LOST
 from amb_plant.nodes.experiment import ExperimentError, run_experiment
-from rostest import ROOT, log_of, read_json, ros_env, wait_exit
+from rostest import ROOT, how, log_of, read_json, ros_env, values_of, wait_exit
 
 QUIET = {"rotor.eccentricity": 0.0, "initial.x_r": 0.0, "initial.speed": 0.0}
 CASE = Config.load("config/case_study.yaml", ["sim.duration=0.3", "sim.window=0.1"])
@@ -24,9 +24,13 @@ def test_two_concurrent_experiments_on_one_domain_give_the_headless_numbers(doma
     """Issue 8.3: each experiment has a namespace of its own, so the pairs never meet."""
     argv = [sys.executable, "-m", "amb_plant.cli", "experiment", "--json", "--duration", "0.3",
             "--set", "sim.window=0.1"]
-    runs = [subprocess.Popen(argv + extra, env=ros_env(domain), cwd=ROOT, stdout=subprocess.PIPE, text=True)
-            for extra in ([], ["--set", "beta=-135"])]
-    outs = [json.loads(p.communicate(timeout=120)[0]) for p in runs]
+    runs = [subprocess.Popen(argv + extra, env=ros_env(domain), cwd=ROOT, stdout=subprocess.PIPE,
+                             stderr=subprocess.PIPE, text=True) for extra in ([], ["--set", "beta=-135"])]
+    outs = []
+    for p in runs:
+        stdout, stderr = p.communicate(timeout=120)
+        assert p.returncode == 0, f"amb experiment {how(p.returncode)}: {stderr}"
+        outs.append(json.loads(stdout))
     for out, cfg in zip(outs, (CASE, CASE.replace(beta=-135.0))):
         expected = simulate(cfg).summary()
         assert out["end"] == "completed" and out["interference"] is False
@@ -47,7 +51,7 @@ def test_a_second_controller_on_the_topics_is_flagged(procs, client, tmp_path):
     statuses = client.plant_statuses()
 
     def both_seen():
-        values = {kv.key: kv.value for kv in statuses[-1].values} if statuses else {}
+        values = values_of(statuses[-1]) if statuses else {}
         return int(values.get("duplicate_commands", 0)) > 0 and values.get("command_publishers_max") == "2"
 
     client.spin_until(both_seen, 90.0, "both controllers' answers")
@@ -59,8 +63,8 @@ def test_a_second_controller_on_the_topics_is_flagged(procs, client, tmp_path):
 
 
 def test_a_controller_dying_before_the_first_tick_stops_the_experiment(domain, monkeypatch):
-    """Issue 8.4: the experiment used to wait for ever; now one error naming the controller's exit."""
     monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
+    """Issue 8.4: the experiment used to wait for ever; now one error naming the controller's exit."""
     t0 = time.monotonic()
     with pytest.raises(ExperimentError) as err:
         run_experiment(CASE, controller=f"{sys.executable} -c 'raise SystemExit(7)'")
@@ -148,9 +152,12 @@ def test_controller_gains_apply_live(procs, client):
     results = client.set_parameters("/controller", {"controller.kp": 0.0, "controller.ki": 0.0,
                                                     "controller.kd": 0.0})
     assert all(r.successful for r in results)
+    # commands taken after the answer may still be older ones (queued while the client waited for it): wait
+    # for 200 zeros in a row, then check that once zero, they stay zero
     n = len(commands)
-    client.spin_until(lambda: len(commands) > n + 200, 60.0, "commands after the change")
-    assert all(v == 0.0 for v in commands[n + 50:])
+    client.spin_until(lambda: len(commands) > n + 200 and not any(commands[-200:]), 60.0, "zero commands")
+    after = commands[n:]
+    assert not any(after[next(i for i, v in enumerate(after) if v == 0.0):])
 
 
 def test_parameter_errors_at_start_and_at_run_time(procs, client):
@@ -169,9 +176,9 @@ def test_parameter_errors_at_start_and_at_run_time(procs, client):
 
 
 def test_internal_mode_honours_harmonic_compensation(domain, monkeypatch):
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
     """Issue 8.10: internal mode runs the law by name; with harmonic on it is the interpreted law, which
     must equal the headless run of the same law (and differ from the PID alone)."""
-    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
     cfg = CASE.replace(controller__harmonic=True)
     s = run_experiment(cfg, "internal")
     expected = simulate(cfg).summary()
@@ -194,9 +201,11 @@ def test_plant_syntax_of_the_readme_reaches_ros(procs):
     assert "rotor.mass" in log_of(p) and "unrecognized" not in log_of(p)
 
 
-def test_external_controller_example_stops_quietly_on_ctrl_c(procs):
+def test_external_controller_example_stops_quietly_on_ctrl_c(procs, client):
+    """Ctrl-C once the example is up (its amb/sensor subscription in the graph: a fixed 3 s wait could fall in
+    its imports on a loaded machine, where Ctrl-C is a KeyboardInterrupt and a traceback)."""
     p = procs.start([sys.executable, "examples/external_controller.py"], "external")
-    time.sleep(3.0)
+    client.spin_until(lambda: client.node.count_subscribers("/amb/sensor"), 60.0, "the example's subscription")
     p.send_signal(signal.SIGINT)
     wait_exit(p, 30.0)
     assert "Traceback" not in log_of(p)
@@ -237,6 +246,6 @@ def test_a_controller_whose_qos_does_not_match_is_named(procs, client):
     procs.start([sys.executable, "-c", WRONG_QOS], "wrong")
     # the first waiting line may come before DDS has the node's name (it then says so); the next ones, 5 s
     # apart, name it
-    client.spin_until(lambda: "wrong_qos is on amb/command" in log_of(plant), 30.0, "the plant naming the mismatch")
+    client.spin_until(lambda: "wrong_qos is on amb/command" in log_of(plant), 60.0, "the plant naming the mismatch")
     line = next(ln for ln in log_of(plant).splitlines() if "wrong_qos is on amb/command" in ln)
     assert "wrong_qos is on amb/command" in line and "BEST_EFFORT" in line and "RELIABLE" in line

@@ -10,7 +10,7 @@ from std_srvs.srv import SetBool, Trigger
 from amb_plant import Config, simulate
 from amb_plant.interface import stamp_ns
 from amb_plant.nodes.experiment import run_experiment
-from rostest import log_of, read_json, wait_exit
+from rostest import log_of, read_json, values_of, wait_exit
 
 CASE = Config.load("config/case_study.yaml", ["sim.duration=0.3", "sim.window=0.1"])
 # a balanced rotor at rest in the centre: no contact until a shock
@@ -162,14 +162,19 @@ def test_internal_mode_experiment_equals_the_headless_core(domain, monkeypatch):
         assert s[key] == expected[key], key
 
 
-def test_realtime_mode_reports_lateness_and_command_age(procs, tmp_path):
+def test_realtime_mode_reports_lateness_and_command_age(procs, client, tmp_path):
+    """The run goes on until the plant's /diagnostics count a thousand commands (a fixed 0.2 s run could
+    end before a starved controller answered on a loaded machine), then stops on Ctrl-C with the figures."""
     summary = tmp_path / "summary.json"
-    plant = procs.node("plant", {**QUIET, "mode": "realtime", "sim.duration": 0.2, "sim.window": 0.1,
-                                 "exit_at_end": True, "summary_path": str(summary)})
+    plant = procs.node("plant", {**QUIET, "mode": "realtime", "sim.duration": 100.0, "sim.window": 0.1,
+                                 "diagnostics_period": 0.2, "summary_path": str(summary)})
     procs.node("controller", {**QUIET, "mode": "realtime"})
-    wait_exit(plant, 60.0)
+    statuses = client.plant_statuses()
+    client.spin_until(lambda: statuses and int(values_of(statuses[-1])["commands"]) >= 1000, 60.0, "1000 commands")
+    plant.send_signal(signal.SIGINT)
+    wait_exit(plant, 30.0)
     s = read_json(summary)
-    assert s["mode"] == "realtime" and s["ticks"] == 2000 and s["commands"] > 0
+    assert s["mode"] == "realtime" and s["end"] == "interrupted" and s["commands"] >= 1000 and s["ticks"] > 0
     assert 0.0 <= s["lateness_p50_s"] <= s["lateness_p99_s"] <= s["lateness_max_s"] and 0.0 <= s["late_share"] <= 1.0
     # an answer to sample k can be applied at tick k + 1 at the earliest
     assert 1.0 <= s["command_age_p50_ticks"] <= s["command_age_p99_ticks"] and 0.0 < s["answered_share"] <= 1.0

@@ -2,6 +2,7 @@
 does not depend on the machine's timing (timing figures are bench/bench_realtime.py's business)."""
 
 import json
+import signal
 import subprocess
 import sys
 
@@ -40,14 +41,15 @@ def test_command_age_beyond_the_limit_warns_and_the_designed_delay_is_noted_once
     """controller.delay_samples = 0: no realtime answer can be that fresh (age >= 1 tick), so the log says
     once that the loop is not the designed one; with command_age_warn 0 the diagnostics go WARN."""
     summary = tmp_path / "summary.json"
-    # 3 s: fifteen diagnostics periods, so that a test client matched late by DDS still sees some
-    plant = procs.node("plant", {**QUIET, "mode": "realtime", "sim.duration": 3.0, "sim.window": 0.1,
+    # runs until the WARN is seen (a fixed 3 s run could end before DDS had matched a client on a loaded machine)
+    plant = procs.node("plant", {**QUIET, "mode": "realtime", "sim.duration": 100.0, "sim.window": 0.1,
                                  "controller.delay_samples": 0, "command_age_warn": 0.0, "diagnostics_period": 0.2,
-                                 "exit_at_end": True, "summary_path": str(summary)})
+                                 "summary_path": str(summary)})
     procs.node("controller", {**QUIET, "mode": "realtime", "controller.delay_samples": 0})
     seen = plant_levels(client, until=lambda s: any(level == DiagnosticStatus.WARN for level, _ in s))
     assert any("command age above 0 ticks" in text for level, text in seen if level == DiagnosticStatus.WARN)
-    wait_exit(plant, 60.0)
+    plant.send_signal(signal.SIGINT)
+    wait_exit(plant, 30.0)
     assert read_json(summary)["command_age_p50_ticks"] >= 1.0
     assert log_of(plant).count("exceeds the controller's designed delay of 0") == 1
 

@@ -5,7 +5,6 @@ import json
 import signal
 import subprocess
 import sys
-import time
 
 import pytest
 
@@ -13,7 +12,7 @@ from amb_plant import Config, simulate
 from amb_plant.analysis import analyze, analyze_bag
 from amb_plant.bag import BagReader
 from amb_plant.nodes.experiment import run_experiment
-from rostest import ROOT, ros_env
+from rostest import ROOT, how, new_domain, ros_env, values_of
 
 CASE = Config.load("config/case_study.yaml", ["sim.duration=0.3", "sim.window=0.1"])
 TICKS = 3000
@@ -24,8 +23,6 @@ NOT_IN_A_BAG = WALL_ONLY | {"end", "friction_energy_J"}  # a bag: logical time, 
 @pytest.fixture(scope="module")
 def bags(tmp_path_factory):
     """The case study recorded twice in MCAP and once in sqlite3, each in its own DDS domain."""
-    from rostest import new_domain
-
     out = tmp_path_factory.mktemp("bags")
     summaries = {}
     with pytest.MonkeyPatch.context() as mp:
@@ -103,28 +100,31 @@ def test_analysis_figures_are_pngs_of_the_expected_size(bags, tmp_path):
     assert len(result["bags"]) == 2
 
 
-def test_sigterm_during_an_experiment_leaves_a_complete_bag(domain, tmp_path):
+def test_sigterm_during_an_experiment_leaves_a_complete_bag(domain, client, tmp_path):
+    """SIGTERM once the experiment's plant has ticked a thousand times by its /diagnostics (a fixed wait was
+    too short on a loaded machine); the bag then holds at least the ticks seen."""
     bag = tmp_path / "cut"
-    env = ros_env(domain)
+    statuses = client.plant_statuses()
     runner = subprocess.Popen([sys.executable, "-m", "amb_plant.cli", "experiment", "--duration", "60",
-                               "--bag", str(bag), "--json"], cwd=ROOT, env=env,
+                               "--bag", str(bag), "--json"], cwd=ROOT, env=ros_env(domain),
                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+    def ticks() -> int:
+        assert runner.poll() is None, f"amb experiment {how(runner.returncode)}: {runner.stderr.read()}"
+        tick = int(values_of(statuses[-1])["tick"]) if statuses else 0
+        return tick if tick >= 1000 else 0
+
     try:
-        end = time.time() + 60
-        while not list(bag.glob("*.mcap")) or time.time() < end - 55:
-            assert runner.poll() is None and time.time() < end, \
-                runner.stderr.read() if runner.poll() is not None else "slow"
-            time.sleep(0.2)
-        time.sleep(1.0)
+        seen = client.spin_until(ticks, 120.0, "the experiment's plant at tick 1000")
         runner.send_signal(signal.SIGTERM)
         stdout, stderr = runner.communicate(timeout=60)
     finally:
         if runner.poll() is None:
             runner.kill()
             runner.wait()
-    assert runner.returncode == 130, stderr
+    assert runner.returncode == 130, f"amb experiment {how(runner.returncode)}: {stderr}"
     n = counts(bag)
-    assert n["/amb/contact"] == n["/amb/state"] > 100
+    assert n["/amb/contact"] == n["/amb/state"] >= seen
     assert n["/amb/contact"] - 1 <= n["/amb/command"] <= n["/amb/contact"] + 1
     assert analyze_bag(bag).summary()["ticks"] == n["/amb/contact"]
 
