@@ -2,12 +2,22 @@
 
 import pytest
 
-from rostest import Client, Processes, new_domain
+import rostest
+from rostest import Client, Processes, new_domain, use_domain
 
 
 @pytest.fixture
 def domain() -> int:
+    """The test's own ROS domain (rostest: from the run's ROS_DOMAIN_ID)."""
+    if rostest.BLOCK is None:
+        pytest.exit(rostest.BLOCK_ERROR, returncode=pytest.ExitCode.USAGE_ERROR)
     return new_domain()
+
+
+@pytest.fixture
+def in_domain(domain, monkeypatch) -> int:
+    """The test's domain in this process's environment (and DDS on loopback), for run_experiment."""
+    return use_domain(monkeypatch, domain)
 
 
 @pytest.fixture
@@ -22,6 +32,12 @@ def client(domain, procs):
     c = Client(domain, procs)
     yield c
     c.close()
+
+
+def pytest_report_header(config):
+    if rostest.BLOCK is None:
+        return f"ROS domains: {rostest.BLOCK_ERROR}"
+    return f"ROS domains: {rostest.BLOCK[0]}-{rostest.BLOCK[-1]} (rostest.py)"
 
 
 # Tests that start ROS nodes (or colcon) are marked "ros"; `make test-fast` runs the rest (-m "not ros"):

@@ -1,6 +1,13 @@
-"""Helpers for tests that start ROS nodes: DDS kept on loopback, a fresh domain per test, every process
+"""Helpers for tests that start ROS nodes: DDS kept on loopback, a domain of its own per test, every process
 started here stopped by its own pid, a process's log shown when it dies, and a small client node for
 services, topics and parameters.
+
+Domains: ``ROS_DOMAIN_ID=N`` gives the suite the DOMAINS domains N .. N + DOMAINS - 1, which must lie within
+0-101 or 215-232 (with the default port mapping the others reach Linux's ephemeral ports, 32768-60999, and
+can collide with any socket on the host); unset, the suite takes one of the blocks 1-10, 11-20, ..., 91-100,
+215-224 at random (not 0, ROS's default domain). Each test takes the next domain of the block in turn,
+so consecutive tests never share one; a domain is used again DOMAINS tests later, when every process of
+its earlier test has been stopped.
 """
 
 from __future__ import annotations
@@ -15,18 +22,54 @@ import sys
 import time
 from pathlib import Path
 
+import pytest
 import yaml
 
 ROOT = Path(__file__).resolve().parent.parent
-_BASE = int(os.environ.get("ROS_DOMAIN_ID") or random.randint(1, 100))
-_NEXT = itertools.count(1)
+DOMAINS = 10
+SAFE_DOMAINS = (range(0, 102), range(215, 233))
+RANDOM_STARTS = (*range(1, 92, DOMAINS), 215)
 CRASHES = {signal.SIGSEGV, signal.SIGABRT, signal.SIGBUS, signal.SIGFPE, signal.SIGILL}
 LOG_TAIL = 3000     # characters of a process's log shown when it dies
 
 
+def domain_block(value: str | None) -> range:
+    """The suite's domains for ROS_DOMAIN_ID ``value`` (None or "": a block at random); ValueError if unsafe."""
+    if not value:
+        start = random.choice(RANDOM_STARTS)
+    else:
+        try:
+            start = int(value)
+        except ValueError:
+            raise ValueError(f"ROS_DOMAIN_ID={value!r} is not an integer") from None
+    block = range(start, start + DOMAINS)
+    if not any(block[0] in safe and block[-1] in safe for safe in SAFE_DOMAINS):
+        raise ValueError(f"ROS_DOMAIN_ID={value}: the suite would use domains {block[0]}-{block[-1]}, not within "
+                         "0-101 or 215-232 (set ROS_DOMAIN_ID to 0-92 or 215-223, or unset it)")
+    return block
+
+
+try:
+    BLOCK: range | None = domain_block(os.environ.get("ROS_DOMAIN_ID"))
+    BLOCK_ERROR = ""
+except ValueError as exc:
+    BLOCK, BLOCK_ERROR = None, str(exc)
+_NEXT = itertools.count()
+
+
 def new_domain() -> int:
-    """A domain ID for one test: the run's ROS_DOMAIN_ID moved on per test, kept in 1..101."""
-    return 1 + (_BASE + next(_NEXT)) % 101
+    """A domain ID for one test: the next one of the suite's block (module docstring)."""
+    if BLOCK is None:
+        raise RuntimeError(BLOCK_ERROR)
+    return BLOCK[next(_NEXT) % DOMAINS]
+
+
+def use_domain(mp: pytest.MonkeyPatch, domain: int) -> int:
+    """This process's environment on ``domain`` and loopback (through ``mp``), for code that starts nodes
+    itself (run_experiment)."""
+    mp.setenv("ROS_DOMAIN_ID", str(domain))
+    mp.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    return domain
 
 
 def ros_env(domain: int) -> dict:

@@ -62,8 +62,7 @@ def test_a_second_controller_on_the_topics_is_flagged(procs, client, tmp_path):
     assert "interference" in log_of(plant)
 
 
-def test_a_controller_dying_before_the_first_tick_stops_the_experiment(domain, monkeypatch):
-    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
+def test_a_controller_dying_before_the_first_tick_stops_the_experiment(in_domain):
     """Issue 8.4: the experiment used to wait for ever; now one error naming the controller's exit."""
     t0 = time.monotonic()
     with pytest.raises(ExperimentError) as err:
@@ -175,8 +174,7 @@ def test_parameter_errors_at_start_and_at_run_time(procs, client):
     assert not refused[0].successful and "bearing.stiffness" in refused[0].reason
 
 
-def test_internal_mode_honours_harmonic_compensation(domain, monkeypatch):
-    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
+def test_internal_mode_honours_harmonic_compensation(in_domain):
     """Issue 8.10: internal mode runs the law by name; with harmonic on it is the interpreted law, which
     must equal the headless run of the same law (and differ from the PID alone)."""
     cfg = CASE.replace(controller__harmonic=True)
@@ -188,8 +186,7 @@ def test_internal_mode_honours_harmonic_compensation(domain, monkeypatch):
     assert s["steady_contact_force_N"] != simulate(CASE).summary()["steady_contact_force_N"]
 
 
-def test_internal_mode_with_a_huge_publish_decimation_allocates_nothing_big(domain, monkeypatch):
-    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
+def test_internal_mode_with_a_huge_publish_decimation_allocates_nothing_big(in_domain):
     s = run_experiment(CASE, "internal", plant_params={"publish_decimation": 1_000_000})
     assert s["end"] == "completed" and s["ticks"] == 3000
 

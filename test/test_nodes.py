@@ -18,9 +18,7 @@ QUIET = {"rotor.eccentricity": 0.0, "initial.x_r": 0.0, "initial.speed": 0.0}
 WALL_ONLY = {"wall_time_s", "realtime_factor"}
 
 
-def test_lockstep_experiment_equals_the_headless_core(domain, monkeypatch):
-    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
-    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+def test_lockstep_experiment_equals_the_headless_core(in_domain):
     over_dds = run_experiment(CASE, "lockstep")
     headless = simulate(CASE)
     assert over_dds["mode"] == "lockstep" and over_dds["end"] == "completed"
@@ -153,8 +151,7 @@ def test_unknown_and_out_of_range_parameters_stop_the_node_with_one_line(procs):
     assert "c_r" in log_of(bad) and "c_m" in log_of(bad)
 
 
-def test_internal_mode_experiment_equals_the_headless_core(domain, monkeypatch):
-    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
+def test_internal_mode_experiment_equals_the_headless_core(in_domain):
     s = run_experiment(CASE, "internal")
     expected = simulate(CASE).summary()
     assert s["mode"] == "internal" and s["end"] == "completed"

@@ -12,7 +12,7 @@ from amb_plant import Config, simulate
 from amb_plant.analysis import analyze, analyze_bag
 from amb_plant.bag import BagReader
 from amb_plant.nodes.experiment import run_experiment
-from rostest import ROOT, how, new_domain, ros_env, values_of
+from rostest import ROOT, how, new_domain, ros_env, use_domain, values_of
 
 CASE = Config.load("config/case_study.yaml", ["sim.duration=0.3", "sim.window=0.1"])
 TICKS = 3000
@@ -27,7 +27,7 @@ def bags(tmp_path_factory):
     summaries = {}
     with pytest.MonkeyPatch.context() as mp:
         for name, storage in (("mcap", "mcap"), ("mcap_again", "mcap"), ("sqlite3", "sqlite3")):
-            mp.setenv("ROS_DOMAIN_ID", str(new_domain()))
+            use_domain(mp, new_domain())
             summaries[name] = run_experiment(CASE, "lockstep", bag=out / name, storage=storage)
     return out, summaries
 
@@ -129,13 +129,12 @@ def test_sigterm_during_an_experiment_leaves_a_complete_bag(domain, client, tmp_
     assert analyze_bag(bag).summary()["ticks"] == n["/amb/contact"]
 
 
-def test_a_realtime_bag_analyses_to_its_live_summary(domain, monkeypatch, tmp_path, capsys):
+def test_a_realtime_bag_analyses_to_its_live_summary(in_domain, tmp_path, capsys):
     """The case study in realtime (amb/contact and amb/state every 10 ticks, amb/sensor every tick): `amb
     analyze --json` of its bag against the plant's own summary (summary_path): ticks, logical time, peak
     force and episodes equal, and the timing verdict the plant recorded before closing the bag."""
     from amb_plant.cli import main
 
-    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
     cfg = Config.load("config/case_study.yaml", ["sim.duration=0.4", "sim.window=0.1"])
     live = run_experiment(cfg, "realtime", bag=tmp_path / "rt")
     assert live["end"] == "completed" and live["bag_dropped_messages"] == 0
