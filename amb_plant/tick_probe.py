@@ -7,10 +7,11 @@ parameters, the bag's hand-off), then on the critical path ``sample`` (the senso
 plant's tick), ``outputs`` (amb/state, amb/contact, amb/flash_temperature). A tick starts late because
 the ticks before it overran their period: ``overruns`` says which call spent the time.
 
-It also reads the loop thread's context switches (getrusage RUSAGE_THREAD) after every tick whose calls
-took longer than ``SLOW`` s, so that a slow call can be told apart as *blocked* (a voluntary switch: the
-thread slept, e.g. on a lock a DDS thread held) or *preempted* (an involuntary one: another thread took
-the CPU). Each reading is a system call of about 1 us, made only on slow ticks.
+It also reads the loop thread's context switches and page faults (getrusage RUSAGE_THREAD) after every
+tick whose calls took longer than ``SLOW`` s, so that a slow call can be told apart as *blocked* (a
+voluntary switch: the thread slept, e.g. on a lock a DDS thread held), *preempted* (an involuntary one:
+another thread took the CPU) or *faulting* (minor page faults: memory the allocator had given back to the
+OS, touched again). Each reading is a system call of about 1 us, made only on slow ticks.
 """
 
 from __future__ import annotations
@@ -33,7 +34,8 @@ class TickProbe:
     def __init__(self, capacity: int = CAPACITY):
         self.lateness = np.zeros(capacity, np.float32)
         self.calls = np.zeros((capacity, len(CALLS)), np.float32)
-        self.switches = np.zeros((capacity, 2), np.int32)    # voluntary, involuntary, since the previous read
+        self.switches = np.zeros((capacity, 3), np.int32)    # voluntary, involuntary switches, minor faults
+                                                             # since the previous read
         self.count = 0
         self._last = _switches()
 
@@ -48,7 +50,7 @@ class TickProbe:
         c[0], c[1], c[2], c[3], c[4] = serve, sample, drain, physics, outputs
         if sample + drain + physics + outputs > SLOW:
             now = _switches()
-            self.switches[i] = (now[0] - self._last[0], now[1] - self._last[1])
+            self.switches[i] = (now[0] - self._last[0], now[1] - self._last[1], now[2] - self._last[2])
             self._last = now
 
     def save(self, path: str | Path) -> None:
@@ -58,9 +60,9 @@ class TickProbe:
                             names=np.array(CALLS))
 
 
-def _switches() -> tuple[int, int]:
+def _switches() -> tuple[int, int, int]:
     r = resource.getrusage(resource.RUSAGE_THREAD)
-    return r.ru_nvcsw, r.ru_nivcsw
+    return r.ru_nvcsw, r.ru_nivcsw, r.ru_minflt
 
 
 def load(path: str | Path) -> dict:
@@ -71,7 +73,7 @@ def load(path: str | Path) -> dict:
 def overruns(probe: dict, period: float) -> dict:
     """Which call the lost time went to: for every tick whose critical-path calls plus its slack call ran
     past its period, the excess [s] charged to its longest call; ``{call: (ticks, seconds)}`` and, over
-    those ticks, how many had the loop's thread blocked (voluntary switches) or preempted."""
+    those ticks, how many had the loop's thread blocked (voluntary switches), preempted or faulting."""
     calls = probe["calls"].astype(float)
     busy = calls.sum(axis=1)
     over = busy > period
@@ -83,6 +85,7 @@ def overruns(probe: dict, period: float) -> dict:
     sw = probe["switches"][over]
     out["blocked_ticks"] = int(np.count_nonzero(sw[:, 0]))
     out["preempted_ticks"] = int(np.count_nonzero(sw[:, 1]))
+    out["faulting_ticks"] = int(np.count_nonzero(sw[:, 2])) if sw.shape[1] > 2 else 0
     out["overrun_ticks"] = int(over.sum())
     return out
 

@@ -411,7 +411,8 @@ def breakdown(label: str, r: dict) -> list[str]:
     cpu = r["controller_cpu"]
     lines = [f"  {label}: calls p50/p99 [us]: {calls}",
              f"    {p['overrun_ticks']} ticks overran the period; by longest call: {lost}; of them the loop's thread "
-             f"blocked on {p['blocked_ticks']}, preempted on {p['preempted_ticks']}"]
+             f"blocked on {p['blocked_ticks']}, preempted on {p['preempted_ticks']}, page-faulting on "
+             f"{p['faulting_ticks']}"]
     if cpu.get("cpu_share") is not None:
         lines.append(f"    our controller: {cpu['cpu_per_answer_us']:.0f} us CPU per answer, "
                      f"{cpu['cpu_share']:.2f} of a core, {cpu['samples']} samples answered")

@@ -22,9 +22,11 @@ def test_overruns_are_charged_to_the_longest_call():
     calls = np.array([[0, 20e-6, 10e-6, 30e-6, 5e-6],
                       [0, 20e-6, 250e-6, 30e-6, 5e-6],
                       [0, 20e-6, 10e-6, 130e-6, 5e-6]], np.float32)
-    probe = {"calls": calls, "lateness": np.zeros(3, np.float32), "switches": np.array([[0, 0], [1, 0], [0, 2]])}
+    switches = np.array([[0, 0, 0], [1, 0, 0], [0, 2, 3]])     # voluntary, involuntary, page faults
+    probe = {"calls": calls, "lateness": np.zeros(3, np.float32), "switches": switches}
     out = tp.overruns(probe, 100e-6)
     assert out["overrun_ticks"] == 2 and out["blocked_ticks"] == 1 and out["preempted_ticks"] == 1
+    assert out["faulting_ticks"] == 1
     assert out["drain"][0] == 1 and out["drain"][1] == pytest.approx(205e-6, rel=1e-5)
     assert out["physics"][0] == 1 and out["physics"][1] == pytest.approx(65e-6, rel=1e-5)
     assert out["sample"] == (0, 0.0)
