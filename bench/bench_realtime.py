@@ -40,7 +40,7 @@ Cases (one table row each; --cases selects a subset, default all):
   -p exit_at_end:=true -p summary_path:=... -p sim.duration:=SECONDS``); figures from its JSON summary.
 - ``experiment``: the project's plant and controller, ``run_experiment(cfg, "realtime")`` as
   bench/bench_ros.py calls it (so scheduled as ``amb experiment`` schedules them: the loop on the last CPU,
-  the plant's DDS threads SCHED_FIFO where permitted, the controller at nice 5 on the other CPUs); figures
+  the plant's DDS threads SCHED_FIFO where permitted, the controller on the other CPUs); figures
   from the summary it returns. Below its row: the plant loop's calls timed per tick (plant parameter
   probe_path, amb_plant.tick_probe): p50/p99 of each call, the ticks whose calls overran the period charged
   to their longest call, how many of those found the loop's thread blocked (it slept: a lock) or

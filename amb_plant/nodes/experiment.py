@@ -37,7 +37,6 @@ from ..runners import MODES
 STOP_WAIT = 10.0     # s to wait for a process to end after SIGINT before SIGKILL
 POLL = 0.2           # s between looks at the processes
 DDS_PRIORITY = 10    # realtime: SCHED_FIFO priority of the plant's DDS threads (plant parameter dds_priority)
-CONTROLLER_NICE = 5  # realtime: the controller process's nice value (_away_from)
 _RUNS = itertools.count()
 
 
@@ -216,16 +215,10 @@ def loop_cpu() -> int:
 
 
 def _away_from(cpu: int):
-    """For the controller's process: the CPUs other than ``cpu`` (the plant's loop, plant parameter ``cpu``),
-    at nice CONTROLLER_NICE, so that the plant's DDS threads beside it win the CPU when they wake (what
-    dds_priority does where SCHED_FIFO is permitted; a nice value above 0 always is)."""
+    """For a child process: the CPUs other than ``cpu`` (the plant's loop, plant parameter ``cpu``)."""
     if cpu < 0 or not os.sched_getaffinity(0) - {cpu}:
         return None
-
-    def away() -> None:
-        os.sched_setaffinity(0, os.sched_getaffinity(0) - {cpu})
-        os.nice(CONTROLLER_NICE)
-    return away
+    return lambda: os.sched_setaffinity(0, os.sched_getaffinity(0) - {cpu})
 
 
 def _interrupt(signum, frame):
