@@ -73,3 +73,24 @@ print(policy == os.SCHED_FIFO, os.sched_getaffinity(0) == {cpu}, lines[-1])
         assert line.strip() == "other threads SCHED_FIFO 7"
     else:
         assert line.startswith("other threads not SCHED_FIFO 7 (") and "CAP_SYS_NICE" in line
+
+
+def test_a_loop_without_slack_sends_every_message_within_the_lag_limit():
+    """Every tick 150 us of work in a 100 us period: no slack ever, so the messages waiting for it go out
+    on the critical path, none more than LAG_LIMIT entries late, and every tick's outputs are sent once."""
+    from amb_plant.runners.realtime import LAG_LIMIT
+
+    cfg = Config.load(None, [*CASE, "sim.window=0.02"])
+    run = PlantRun(cfg, "realtime")
+    clock = Clock()
+    port = Port(run, clock, delay=lambda k: 1, cost=lambda k: 150e-6)
+    runner = build("realtime", run, port, Settings(clock=clock, command_timeout=0.5, contact_decimation=10),
+                   Log())
+    runner.start()
+    longest = 0
+    while not run.finished:
+        runner.step()
+        longest = max(longest, len(runner.waiting))
+    runner.finish()
+    assert longest <= LAG_LIMIT + 1
+    assert port.ticks_out == list(range(run.n))

@@ -122,8 +122,9 @@ class Realtime:
         self.waiting.extend(self.windows.add(k, row, onset))
         if run.finished:
             self.stop()
-        elif len(self.waiting) > self.lag_limit:
-            self._send_one()
+        else:
+            while len(self.waiting) > self.lag_limit:      # a loop without slack: the oldest go out now
+                self._send_one()
         end = clock()
         run.wall = end - self.started
         if self.probe is not None:
