@@ -45,6 +45,8 @@ Cases (one table row each; --cases selects a subset, default all):
   probe_path, amb_plant.tick_probe): p50/p99 of each call, the ticks whose calls overran the period charged
   to their longest call, how many of those found the loop's thread blocked (it slept: a lock) or
   preempted, and our controller's CPU per answer and share of a core (its own report).
+- ``experiment-other``: the same with the plant's DDS threads left SCHED_OTHER (dds_priority 0): what the
+  SCHED_FIFO of amb experiment's default does.
 - ``external``: the same with examples/external_controller.py (a plain rclpy executor callback, realtime
   QoS) as the controller.
 A project case that fails (the node not ready: an unknown parameter, ...) prints the reason in its row
@@ -87,10 +89,11 @@ STAMP_STEP_NS = 1_000_000_000 // RATE_HZ     # stamp of tick k = k * 100 000 ns 
 WORK_S = 5e-6                                # stand-in for the plant's computation per tick
 JOINTS = ["rotor_x", "rotor_y", "rotor_spin"]
 SENSOR_TOPIC, COMMAND_TOPIC = "bench/sensor", "bench/command"
-CASES = ("bare", "pair", "pair-reliable", "no-dds", "plant", "experiment", "external")
+CASES = ("bare", "pair", "pair-reliable", "no-dds", "plant", "experiment", "experiment-other", "external")
 LABELS = {"bare": "bare loop alone", "pair": "bare pair, best effort depth 1",
           "pair-reliable": "bare pair, reliable depth 100", "no-dds": "project loop, no DDS",
           "plant": "project plant alone", "experiment": "project plant + controller",
+          "experiment-other": "same, DDS threads SCHED_OTHER",
           "external": "plant + external_controller.py"}
 KEYS = ("ticks_per_s", "lateness_p50_s", "lateness_p99_s", "lateness_max_s", "late_share", "answered_share",
         "command_age_p50_ticks", "command_age_p99_ticks")
@@ -373,7 +376,7 @@ def loop_without_dds(seconds: float) -> dict:
     return check_summary(run.summary())
 
 
-def experiment(seconds: float, controller: str | None = None) -> dict:
+def experiment(seconds: float, controller: str | None = None, dds_priority: int | None = None) -> dict:
     """The project's plant and controller (``controller``: a command line instead of ours), the plant's loop
     timed call by call (plant parameter probe_path): the summary's figures plus ``probe`` (the overruns by
     call, amb_plant.tick_probe.overruns) and ``controller_cpu`` (our controller's own report)."""
@@ -384,7 +387,8 @@ def experiment(seconds: float, controller: str | None = None) -> dict:
     cfg = Config.load(None, [f"sim.duration={seconds}", f"sim.window={min(0.1, seconds)}"])
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "probe.npz"
-        own = {"probe_path": str(path), **({} if PIN else {"cpu": -1})}
+        own = {"probe_path": str(path), **({} if PIN else {"cpu": -1}),
+               **({} if dds_priority is None else {"dds_priority": dds_priority})}
         summary = run_experiment(cfg, "realtime", plant_params=own, controller=controller)
         probe = tick_probe.load(path)
     out = check_summary(summary)
@@ -501,7 +505,8 @@ def main() -> None:
         ap.error("--rounds: allowed >= 1")
     run = {"bare": lambda s: bare_loop(s), "pair": lambda s: bare_loop(s, "best-effort"),
            "pair-reliable": lambda s: bare_loop(s, "reliable"), "no-dds": loop_without_dds, "plant": plant_alone,
-           "experiment": experiment, "external": external}
+           "experiment": experiment, "experiment-other": lambda s: experiment(s, dds_priority=0),
+           "external": external}
     load = " ".join(f"{x:.2f}" for x in os.getloadavg())
     print(f"realtime bench at {RATE_HZ / 1000:g} kHz, {args.seconds:g} s per case, {args.rounds} round(s); cpu_count "
           f"{os.cpu_count()}, load average {load}; ROS_DOMAIN_ID {os.environ['ROS_DOMAIN_ID']}, "
