@@ -42,7 +42,10 @@ def configure(environ=os.environ) -> str:
     """Point Fast DDS at the project's profile in ``environ`` (the process's own by default: call before
     rclpy.init; for a child process, its env dict). Returns what was chosen, one line for the log."""
     if environ.get(PROFILE_ENV):
-        return f"Fast DDS profile {environ[PROFILE_ENV]} (the user's: {PROFILE_ENV})"
+        given = Path(environ[PROFILE_ENV])
+        if given == PROFILE or given.name.startswith("amb_fastdds_"):    # ours, set by a parent (amb experiment)
+            return f"DDS profile {given} (set by the process that started this one)"
+        return f"Fast DDS profile {given} (the user's: {PROFILE_ENV})"
     wanted = environ.get(RANGE_ENV, "LOCALHOST") or "LOCALHOST"
     interface = environ.get(INTERFACE_ENV, "").strip()
     if wanted != "LOCALHOST" and not interface:
