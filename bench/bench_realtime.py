@@ -60,9 +60,9 @@ that hold a command; the earliest an answer can be applied is the next tick, age
 applicable (no controller) or not reported. Below the table: the targets next to the figures, as
 ratios computed in this run (plant + project controller against the bare best-effort pair).
 
-DDS stays on loopback (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST) in a domain of its own (ROS_DOMAIN_ID
-if set, else a random one in 101-200). The machine's load changes the figures a lot: take them on a
-quiet machine (the header prints the core count and the load average).
+DDS stays on loopback (the profile above) in a domain of its own (ROS_DOMAIN_ID if set, else a random one
+in 1-100: domains above 101 reach into the ephemeral ports). The machine's load changes the figures a lot:
+take them on a quiet machine (the header prints the core count and the load average).
 """
 
 from __future__ import annotations
@@ -489,7 +489,7 @@ def main() -> None:
     if not os.environ.get("FASTRTPS_DEFAULT_PROFILES_FILE"):    # every case on the profile the nodes load
         os.environ["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(PROFILE)
         os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SUBNET"   # the profile keeps discovery on loopback
-    os.environ.setdefault("ROS_DOMAIN_ID", str(random.randint(101, 200)))
+    os.environ.setdefault("ROS_DOMAIN_ID", str(random.randint(1, 100)))
     if args.bare_controller:
         bare_controller(args.bare_controller)
         return
