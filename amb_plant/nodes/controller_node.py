@@ -30,10 +30,9 @@ from amb_controller import laws
 from .. import interface as I
 from ..cdr import CdrError, Vector3StampedEncoder, decode_joint_state
 from ..frames import phase_lag_deg
-from ..jsonio import dumps
 from .parameters import NodeParam, NodeParameters
 from .poller import Poller
-from .runtime import COMMAND_OUT, SENSOR_IN, Diagnostics, run_node, running
+from .runtime import COMMAND_OUT, SENSOR_IN, Diagnostics, run_node, running, write_summary
 
 OWN = (
     NodeParam("mode", "lockstep", "", "the plant's sync mode: sets the QoS of amb/sensor and amb/command",
@@ -110,13 +109,7 @@ class ControllerNode(Node):
                   "law": self.params.config["controller.law"], "end": reason}
         self.get_logger().info(f"controller {reason}: " + ", ".join(f"{k} {v:.4g}" if isinstance(v, float) else
                                                                      f"{k} {v}" for k, v in report.items()))
-        path = self.params.values["summary_path"]
-        if path:
-            try:
-                with open(path, "w") as f:
-                    f.write(dumps(report))
-            except OSError as exc:
-                self.get_logger().error(f"summary_path {path!r} cannot be written: {exc}")
+        write_summary(self, report)
 
     def _on_sample(self, data: bytes) -> None:
         """A raw amb/sensor message: decoded, validated, answered."""

@@ -12,9 +12,8 @@ import json
 
 from .. import interface as I
 from ..health import health
-from ..jsonio import dumps
 from ..timing import RUN_KEYS, VERDICT_LEVEL, assess
-from .runtime import LEVELS, Diagnostics
+from .runtime import LEVELS, Diagnostics, write_summary
 
 CHECK_EVERY = 5       # diagnostics periods between interference checks while ticking
 
@@ -146,13 +145,7 @@ class PlantReport:
         """The end of a run (PlantNode.finish, the final /diagnostics published, the bag closed): ``summary``
         written to summary_path (if set) and logged."""
         node, run = self.node, self.node.run_
-        path = node.params.values["summary_path"]
-        if path:
-            try:
-                with open(path, "w") as f:
-                    f.write(dumps(summary))
-            except OSError as exc:
-                node.get_logger().error(f"summary_path {path!r} cannot be written: {exc}")
+        write_summary(node, summary)
         node.get_logger().info(f"run {run.end_reason} at tick {run.plant.tick}: "
                                + ", ".join(f"{k} {summary[k]:.6g}" for k in ("peak_contact_force_N",
                                            "steady_contact_force_N", "ticks_per_s") if k in summary))

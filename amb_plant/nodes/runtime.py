@@ -25,6 +25,7 @@ from ..cdr import DiagnosticsEncoder
 from ..cli_options import error
 from ..exitcodes import BAD_INPUT, FAILED, OK
 from ..interface import DIAGNOSTICS
+from ..jsonio import dumps
 
 RELIABLE = QoSProfile(depth=1000, reliability=QoSReliabilityPolicy.RELIABLE)
 LATCHED = QoSProfile(depth=1, reliability=QoSReliabilityPolicy.RELIABLE, durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
@@ -70,6 +71,18 @@ class Diagnostics:
 
     def publish(self, level: str, message: str, values: dict) -> None:
         self.send(self.encode(level, message, values))
+
+
+def write_summary(node, summary: dict) -> None:
+    """``summary`` as JSON to the node's ``summary_path`` parameter (nothing if empty); a file that cannot be
+    written is one error line in the node's log, not a crash."""
+    path = node.params.values["summary_path"]
+    if path:
+        try:
+            with open(path, "w") as f:
+                f.write(dumps(summary))
+        except OSError as exc:
+            node.get_logger().error(f"summary_path {path!r} cannot be written: {exc}")
 
 
 def pin_loop(cpu: int, dds_priority: int = 0) -> list[str]:
