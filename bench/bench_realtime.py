@@ -394,6 +394,7 @@ def experiment(seconds: float, controller: str | None = None, dds_priority: int 
     out = check_summary(summary)
     out["probe"] = tick_probe.overruns(probe, PERIOD_S)
     out["calls"] = {name: np.percentile(probe["calls"][:, j], (50, 99)) for j, name in enumerate(tick_probe.CALLS)}
+    out["histograms"] = tick_probe.histograms(probe)
     out["controller_cpu"] = summary.get("controller_report") or {}
     return out
 
@@ -407,6 +408,8 @@ def external(seconds: float) -> dict:
 def breakdown(label: str, r: dict) -> list[str]:
     """Where the plant loop's overruns went (ticks whose calls took longer than the period), and the
     controller's CPU."""
+    from amb_plant import tick_probe
+
     if not isinstance(r, dict) or "probe" not in r:
         return []
     p = r["probe"]
@@ -417,6 +420,9 @@ def breakdown(label: str, r: dict) -> list[str]:
              f"    {p['overrun_ticks']} ticks overran the period; by longest call: {lost}; of them the loop's thread "
              f"blocked on {p['blocked_ticks']}, preempted on {p['preempted_ticks']}, page-faulting on "
              f"{p['faulting_ticks']}"]
+    edges = " ".join(f"{'<' + format(b * 1e6, 'g'):>6}" for b in tick_probe.BINS_S[1:-1])
+    lines.append(f"    ticks by duration [us]  {edges} {'more':>6}")
+    lines += [f"      {name:>17} {' '.join(f'{n:6d}' for n in counts)}" for name, counts in r["histograms"].items()]
     if cpu.get("cpu_share") is not None:
         lines.append(f"    our controller: {cpu['cpu_per_answer_us']:.0f} us CPU per answer, "
                      f"{cpu['cpu_share']:.2f} of a core, {cpu['samples']} samples answered")
