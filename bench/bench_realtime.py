@@ -30,6 +30,9 @@ Cases (one table row each; --cases selects a subset, default all):
   then draining with non-blocking raw takes and answering every sample taken with a PRE-SERIALIZED
   Vector3Stamped (bytes) carrying that sample's stamp (copied byte for byte from the raw sample) on
   bench/command, best effort keep last 1000.
+- ``pair-work``: the bare pair with PROJECT_WORK_S (27 us) of stand-in work per tick instead of 5 us: the
+  bare loop given the project loop's own computation, so that the two differ in what they do, not in how
+  much.
 - ``pair-reliable``: the same controller with a reliable keep-last-100 sensor subscription: a controller
   that cannot keep up then works through a queue of old samples, and the command age grows to the depth.
 - ``no-dds``: the project's realtime loop (amb_plant.plant_run.PlantRun driven by
@@ -87,11 +90,15 @@ RATE_HZ = 10_000
 PERIOD_S = 1.0 / RATE_HZ
 STAMP_STEP_NS = 1_000_000_000 // RATE_HZ     # stamp of tick k = k * 100 000 ns (logical time)
 WORK_S = 5e-6                                # stand-in for the plant's computation per tick
+PROJECT_WORK_S = 27e-6   # the project loop's own work per tick beside its publish and take, as its probe measures
+                         # it in the closed loop (physics 15-16 us, sample and outputs bookkeeping 5-8 us, intake)
 JOINTS = ["rotor_x", "rotor_y", "rotor_spin"]
 SENSOR_TOPIC, COMMAND_TOPIC = "bench/sensor", "bench/command"
-CASES = ("bare", "pair", "pair-reliable", "no-dds", "plant", "experiment", "experiment-other", "external")
+CASES = ("bare", "pair", "pair-reliable", "pair-work", "no-dds", "plant", "experiment", "experiment-other",
+         "external")
 LABELS = {"bare": "bare loop alone", "pair": "bare pair, best effort depth 1",
-          "pair-reliable": "bare pair, reliable depth 100", "no-dds": "project loop, no DDS",
+          "pair-reliable": "bare pair, reliable depth 100", "pair-work": "bare pair, 27 us of work",
+          "no-dds": "project loop, no DDS",
           "plant": "project plant alone", "experiment": "project plant + controller",
           "experiment-other": "same, DDS threads SCHED_OTHER",
           "external": "plant + external_controller.py"}
@@ -161,8 +168,9 @@ def loop_stats(start: np.ndarray, held: np.ndarray, t0: float, t_end: float, ans
     return out
 
 
-def bare_loop(seconds: float, controller: str | None = None) -> dict:
-    """Run the bare loop for ``seconds`` (with the bare controller process on QoS ``controller``)."""
+def bare_loop(seconds: float, controller: str | None = None, work: float = WORK_S) -> dict:
+    """Run the bare loop for ``seconds`` (with the bare controller process on QoS ``controller``), ``work`` s
+    of stand-in computation per tick."""
     import rclpy
     from geometry_msgs.msg import Vector3Stamped
     from sensor_msgs.msg import JointState
@@ -226,7 +234,7 @@ def bare_loop(seconds: float, controller: str | None = None) -> dict:
                         newest = tick
                     got = take(Vector3Stamped, False)
                 held[k] = newest
-                spin_until = clock() + WORK_S
+                spin_until = clock() + work
                 while clock() < spin_until:
                     pass
                 ns = k * step
@@ -473,12 +481,16 @@ def targets(results: dict, seconds: float) -> list[str]:
             lines.append(f"  {LABELS[case]} against the bare pair: n/a (no figures for {', '.join(missing)})")
             continue
 
-        def ratio(key, exp=exp):
+        def ratio(key, exp=exp, pair=pair):
             a, b = exp[key], pair[key]
             return "n/a" if a is None or not b else f"{a / b:.2f}"
         lines.append(f"  {LABELS[case]} / bare pair: late share {ratio('late_share')} (target <= 2), lateness p99 "
                      f"{ratio('lateness_p99_s')} (target <= 2), answered {ratio('answered_share')} (target >= 0.8), "
                      f"command age p50 {ratio('command_age_p50_ticks')} (target <= 1.25)")
+        work = results.get("pair-work")
+        if isinstance(work, dict):
+            lines.append(f"    against the {LABELS['pair-work']}: late share {ratio('late_share', exp, work)}, "
+                         f"lateness p99 {ratio('lateness_p99_s', exp, work)}")
     return lines
 
 
@@ -510,7 +522,9 @@ def main() -> None:
     if args.rounds < 1:
         ap.error("--rounds: allowed >= 1")
     run = {"bare": lambda s: bare_loop(s), "pair": lambda s: bare_loop(s, "best-effort"),
-           "pair-reliable": lambda s: bare_loop(s, "reliable"), "no-dds": loop_without_dds, "plant": plant_alone,
+           "pair-reliable": lambda s: bare_loop(s, "reliable"),
+           "pair-work": lambda s: bare_loop(s, "best-effort", PROJECT_WORK_S), "no-dds": loop_without_dds,
+           "plant": plant_alone,
            "experiment": experiment, "experiment-other": lambda s: experiment(s, dds_priority=0),
            "external": external}
     load = " ".join(f"{x:.2f}" for x in os.getloadavg())
