@@ -101,10 +101,14 @@ def test_plant_and_controller_hold_loopback_sockets_only(procs, client):
     plant = procs.node("plant", {"mode": "realtime", "sim.duration": 30.0, "exit_at_end": True})
     controller = procs.node("controller", {"mode": "realtime"})
     statuses = client.plant_statuses()
+
+    def ticking() -> bool:
+        return any(dict((kv.key, kv.value) for kv in s.values).get("waiting_for_controller") == "False"
+                   for s in statuses)
     deadline = time.time() + 60
-    while time.time() < deadline and not any(dict((kv.key, kv.value) for kv in s.values).get("waiting_for_controller")
-                                             == "False" for s in statuses):
+    while time.time() < deadline and not ticking():
         client.executor.spin_once(timeout_sec=0.1)
+    assert ticking(), "the plant never saw the controller: discovery on loopback failed"
     assert plant.poll() is None and controller.poll() is None
     for p in (plant, controller):
         sockets = udp_sockets(p.pid)
