@@ -188,3 +188,27 @@ def test_reindex_refuses_what_is_not_a_bag(tmp_path):
     with pytest.raises(BagError, match="not a rosbag2 bag"):
         reindex(tmp_path / "d")
     assert (tmp_path / "d" / "notes.txt").read_text() == "x"
+
+
+def test_reindex_leaves_a_bag_it_cannot_read_as_it_was(tmp_path):
+    """Random bytes named .mcap: nothing can be read, so nothing is replaced (it used to become an empty bag,
+    with exit 0 and '0 messages'); the refusal is one line, and no work directory is left behind."""
+    bag = tmp_path / "garb"
+    bag.mkdir()
+    junk = os.urandom(100_000)
+    (bag / "garb.mcap").write_bytes(junk)
+    with pytest.raises(BagError, match=r"no message could be read from garb\.mcap: left as it was"):
+        reindex(bag)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["garb"]
+    assert sorted(p.name for p in bag.iterdir()) == ["garb.mcap"] and (bag / "garb.mcap").read_bytes() == junk
+
+
+def test_reindex_leaves_a_recording_killed_before_its_first_chunk_as_it_was(tmp_path):
+    """A killed MCAP recording of 101 small messages: all of them were in the chunk being filled (under
+    1 MiB, README), so the file holds none: refused, the file untouched, exit 2 from the command."""
+    path = tmp_path / "early"
+    killed_recording(path, "mcap", 100)
+    (name,) = [p.name for p in path.iterdir()]
+    before = (path / name).read_bytes()
+    assert _amb(["bag", "reindex", str(path)], add_parser) == 2
+    assert (path / name).read_bytes() == before and not (path / "metadata.yaml").exists()

@@ -29,8 +29,9 @@ class Reindexed(NamedTuple):
 def reindex(path: str | Path) -> Reindexed:
     """Make the bag directory ``path`` that was not closed (no metadata.yaml) a complete rosbag2 bag:
     its recoverable messages are written, through rosbags' writer, into a new bag of the same storage
-    (with its index and metadata.yaml) next to it, which then replaces it. A bag with a readable
-    metadata.yaml is left alone (BagError: nothing to do)."""
+    (with its index and metadata.yaml) next to it, which replaces it only once it opens and holds every
+    message read. A bag with a readable metadata.yaml, or one of which no message can be read (a storage
+    file of random bytes, an MCAP cut before its first chunk), is left alone (BagError)."""
     path = Path(path)
     where = f"bag {str(path)!r}"
     if not path.exists():
@@ -64,11 +65,26 @@ def reindex(path: str | Path) -> Reindexed:
         except Exception as exc:
             shutil.rmtree(work, ignore_errors=True)
             raise BagError(f"{where} reindex failed: {one_line(exc)} (the bag is unchanged)") from None
+    problem = (f"no message could be read from {storage_file(path).name}" if n == 0 else
+               _holds_all(work / path.name, n))
+    if problem:
+        shutil.rmtree(work, ignore_errors=True)
+        raise BagError(f"{where}: {problem}: left as it was")
     old = work / "unclosed"
     path.rename(old)
     (work / path.name).rename(path)
     shutil.rmtree(work)
     return Reindexed(n, len(conns), end / 1e9 if n else float("nan"), storage)
+
+
+def _holds_all(repaired: Path, n: int) -> str:
+    """"" if the repaired bag opens complete and holds ``n`` messages, else what is wrong with it."""
+    try:
+        with BagReader(repaired) as bag:
+            got = sum(1 for _ in bag._reader.messages(bag._reader.connections))
+    except BagError as exc:
+        return f"the repaired bag does not open ({exc})"
+    return "" if got == n else f"the repaired bag holds {got} of the {n} messages read"
 
 
 def cmd_reindex(args) -> int:
