@@ -111,3 +111,41 @@ def test_answered_share_counts_the_samples_whose_answer_was_applied():
             rt.receive(k, 0.7, 0.7)                            # and to 5, in the same tick: 4 is never held
         rt.newest(k, 0.0, 1.0)
     assert rt.answered == 3 and rt.report(1e4)["answered_share"] == 0.3   # 0, 1 and 5 of 10 samples
+
+
+def test_a_command_stamped_for_no_published_sample_is_recorded_at_the_current_tick():
+    """The intake records every decodable command; a negative stamp (the bag writer cannot take a negative
+    time: it failed the whole recorded run) or one of a sample not yet published (2^31 - 1 s: a bag of 68
+    years) is recorded at the current tick's time, and the run goes on with the command rejected."""
+    from amb_plant import Config
+    from amb_plant import interface as I
+    from amb_plant.cdr import Vector3StampedEncoder
+    from amb_plant.nodes.plant_commands import CommandIntake
+    from amb_plant.plant_run import PlantRun
+
+    class Recorder:
+        def __init__(self):
+            self.times = []
+
+        def write(self, topic, ns, data):
+            self.times.append((topic, ns))
+
+    class Node:
+        def __init__(self):
+            self.run_ = PlantRun(Config.load(None, ["sim.duration=0.01"]), "realtime")
+            self.recorder = Recorder()
+            self.counts = {"undecodable_commands": 0}
+
+        def get_logger(self):
+            return type("L", (), {"warning": lambda self, text: None})()
+
+    node = Node()
+    for k in range(4):
+        node.run_.protocol.published(k)
+    intake, enc = CommandIntake(node), Vector3StampedEncoder("")
+    node.run_.plant.tick = 3
+    for ns in (I.stamp_ns(2, 1e4), -5 * 10**9, (2**31 - 1) * 10**9):
+        intake.receive(enc.encode(ns, 1.0, 0.0, 0.0))
+    assert node.recorder.times == [(I.COMMAND, I.stamp_ns(2, 1e4)), (I.COMMAND, I.stamp_ns(3, 1e4)),
+                                   (I.COMMAND, I.stamp_ns(3, 1e4))]
+    assert node.run_.protocol.counts["rejected_commands"] == 2

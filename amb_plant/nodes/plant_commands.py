@@ -1,7 +1,7 @@
-"""The plant node's amb/command intake: each raw message the port takes, recorded as received (rejected
-ones included; an undecodable one is not), decoded (amb_plant.cdr) and judged by the run's command
-protocol. Undecodable, rejected and duplicate commands are counted and warned about at the 1st, 10th,
-100th and 1000th."""
+"""The plant node's amb/command intake: each raw message the port takes, decoded (amb_plant.cdr), judged by the
+run's command protocol and recorded as received (rejected ones included, at their stamp's time, or at the
+current tick's when the stamp is of no sample published; an undecodable one is not). Undecodable, rejected
+and duplicate commands are counted and warned about at the 1st, 10th, 100th and 1000th."""
 
 from __future__ import annotations
 
@@ -29,10 +29,11 @@ class CommandIntake:
             if node.counts["undecodable_commands"] in WARN_AT:
                 node.get_logger().warning(f"undecodable command #{node.counts['undecodable_commands']}: {exc}")
             return
-        if node.recorder is not None:
-            node.recorder.write(I.COMMAND, ns, data)
         k = I.tick_of(ns, run.rate)
         verdict = run.protocol.receive(k, vx, vy)
+        if node.recorder is not None:   # a stamp of no sample published (negative, future) is not a bag time
+            sample = k if 0 <= k <= run.protocol.newest_published else run.plant.tick
+            node.recorder.write(I.COMMAND, I.stamp_ns(sample, run.rate), data)
         if verdict in ("rejected", "duplicate"):
             n = run.protocol.counts[f"{verdict}_commands"]
             if n in WARN_AT:
