@@ -250,3 +250,26 @@ def test_close_gives_up_on_a_stalled_child_and_says_what_was_not_recorded(tmp_pa
     _until(lambda: _gone(pipe.pid))
     kept = _read(path)  # the child finished on the end of its input with what the pipe held
     assert 0 < len(kept) < len(msgs) and kept == msgs[:len(kept)]
+
+
+def test_after_a_reset_force_replaces_no_other_bag(tmp_path):
+    """bag_force applies to the bag the user named: after ~/reset the next run takes the first free
+    <bag>_N, and an unrelated bag already at <bag>_1 is left as it was (it used to be replaced)."""
+    from amb_plant.nodes.recorder import Recorder
+
+    class Log:
+        def info(self, text):
+            pass
+
+        error = info
+
+    other = tmp_path / "svc_1"
+    other.mkdir()
+    (other / "metadata.yaml").write_text("someone else's bag\n")
+    rec = Recorder.for_run(str(tmp_path / "svc"), 1, "mcap", True, False, Log())
+    try:
+        assert rec.path == str(tmp_path / "svc_2")
+    finally:
+        rec.close()
+    assert (other / "metadata.yaml").read_text() == "someone else's bag\n"
+    assert sorted(p.name for p in other.iterdir()) == ["metadata.yaml"]

@@ -58,8 +58,9 @@ OWN = (
     NodeParam("probe_path", "", "", "realtime: write each tick's lateness and the wall time of the loop's calls "
               "to this .npz at the end of the run (amb_plant.tick_probe; empty = do not)"),
     NodeParam("bag", "", "", "record every plant and controller topic to this rosbag2 directory (empty = do not); "
-              "after ~/reset the next run goes to <bag>_1, <bag>_2, ...", read_only=True),
+              "after ~/reset the next run goes to the first free <bag>_1, <bag>_2, ...", read_only=True),
     NodeParam("bag_storage", "mcap", "", "rosbag2 storage of the recording", choices=("mcap", "sqlite3"),
               read_only=True),
-    NodeParam("bag_force", False, "", "overwrite an existing bag", read_only=True),
+    NodeParam("bag_force", False, "", "overwrite an existing bag at `bag` (not at the names taken after ~/reset)",
+              read_only=True),
 )

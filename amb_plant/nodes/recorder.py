@@ -10,6 +10,8 @@ log line): a recording with dropped messages says so.
 
 from __future__ import annotations
 
+import os
+
 from .. import interface as I
 from ..bag import BagError, bag_topic
 from ..bag.pipe import BagPipe
@@ -31,11 +33,17 @@ class Recorder:
 
     @classmethod
     def for_run(cls, base: str, run: int, storage: str, force: bool, realtime: bool, log) -> "Recorder | None":
-        """The bag of run ``run`` (0, 1, ... after each ~/reset): ``base``, then ``base_1``, ``base_2``, ...
-        At the first run a BagError stops the node (bad input); after a reset the plant runs on unrecorded."""
-        path = base if run == 0 else f"{base}_{run}"
+        """The bag of run ``run`` (0, 1, ... after each ~/reset): ``base``, then the first free name from
+        ``base_<run>`` on (``base_1``, ``base_2``, ... skipping any that exist). ``force`` applies to ``base``
+        alone, the bag the user named, so a reset never replaces another bag. At the first run a BagError
+        stops the node (bad input); after a reset the plant runs on unrecorded."""
+        path, n = base, run
+        if run:
+            while os.path.lexists(f"{base}_{n}"):
+                n += 1
+            path = f"{base}_{n}"
         try:
-            rec = cls(path, storage, force, realtime)
+            rec = cls(path, storage, force and run == 0, realtime)
         except BagError as exc:
             if run == 0:
                 raise
