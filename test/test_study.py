@@ -108,6 +108,20 @@ def test_latin_hypercube_puts_one_sample_in_each_stratum():
         assert sorted(np.floor(column * 16).astype(int)) == list(range(16))
 
 
+def test_sobol_cells_are_correlated_point_by_point_and_mc_cells_are_not():
+    """README (Samplers): scrambles of one Sobol' net stay correlated, so sample i of two cells is not
+    independent (|r| 0.61-0.98 per coordinate for seed 0, 6 inputs, 128 samples); plain Monte Carlo cells
+    are independent draws (|r| of 128 pairs from independent uniforms: about 0.09 standard deviation)."""
+    vary = [f"{k}=uniform:0:1" for k in ("mu", "V", "e", "k_b", "c_b", "beta")]
+    r = {}
+    for sampler in ("sobol", "mc"):
+        spec = build(axes=["phi=0,1"], vary=vary, samples=128, sampler=sampler, seed=0)
+        a, b = unit_points(spec, 0, 0, 128), unit_points(spec, 1, 0, 128)
+        r[sampler] = np.abs([np.corrcoef(a[:, j], b[:, j])[0, 1] for j in range(6)])
+    assert 0.6 <= r["sobol"].min() and r["sobol"].max() < 0.99
+    assert r["mc"].max() < 0.35                  # 0.02-0.15 here (README)
+
+
 @pytest.mark.parametrize("sampler", ["mc", "sobol", "lhs"])
 def test_a_samples_inputs_do_not_depend_on_how_the_study_is_cut(sampler):
     spec = build(axes=["beta=0,90"], vary=["mu=uniform:0.05:0.15", "k_b=lognormal:2e8:0.2"], samples=8,
