@@ -108,6 +108,17 @@ def test_latin_hypercube_puts_one_sample_in_each_stratum():
         assert sorted(np.floor(column * 16).astype(int)) == list(range(16))
 
 
+def test_studies_differing_past_the_sixth_digit_have_different_fingerprints():
+    """Omega uniform over [1000, 1000.004] and over [1000.001, 1000.003] are different studies: they resumed
+    each other when the definition kept 6 significant digits (both stored as uniform:1000:1000)."""
+    base = Config()
+    a = build(vary=["Omega=uniform:1000:1000.004"], samples=4)
+    b = build(vary=["Omega=uniform:1000.001:1000.003"], samples=4)
+    assert a.fingerprint(base) != b.fingerprint(base)
+    assert a.as_dict()["vary"] == {"rotor.speed": "uniform:1000.0:1000.004"}
+    assert Distribution.parse(a.as_dict()["vary"]["rotor.speed"], "Omega").b == 1000.004
+
+
 def test_sobol_cells_are_correlated_point_by_point_and_mc_cells_are_not():
     """README (Samplers): scrambles of one Sobol' net stay correlated, so sample i of two cells is not
     independent (|r| 0.61-0.98 per coordinate for seed 0, 6 inputs, 128 samples); plain Monte Carlo cells

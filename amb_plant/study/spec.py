@@ -97,8 +97,10 @@ class Distribution:
         lo, hi = self.ppf(np.array([0.0, 1.0]))
         return float(lo), float(hi)
 
-    def text(self) -> str:
-        return f"{self.kind}:{self.a:g}:{self.b:g}"
+    def text(self, exact: bool = False) -> str:
+        """``kind:a:b``, the numbers to 6 significant digits for messages, or ``exact`` (repr: what a study
+        stores and fingerprints, so that two studies differing past the 6th digit never resume each other)."""
+        return f"{self.kind}:{self.a!r}:{self.b!r}" if exact else f"{self.kind}:{self.a:g}:{self.b:g}"
 
 
 @dataclass(frozen=True)
@@ -130,7 +132,7 @@ class StudySpec:
 
     def as_dict(self) -> dict[str, Any]:
         """JSON form (study.json, sweep.json): what fingerprint hashes."""
-        return {"axes": {k: list(v) for k, v in self.axes}, "vary": {k: d.text() for k, d in self.vary},
+        return {"axes": {k: list(v) for k, v in self.axes}, "vary": {k: d.text(exact=True) for k, d in self.vary},
                 "samples": self.samples, "sampler": self.sampler, "seed": self.seed}
 
     def validate(self, base: Config) -> list[str]:
