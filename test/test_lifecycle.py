@@ -4,6 +4,7 @@ over real DDS."""
 import json
 import signal
 import sys
+import time
 
 import pytest
 from lifecycle_msgs.msg import Transition
@@ -48,6 +49,11 @@ def test_lifecycle_transitions_drive_the_run(procs, client, tmp_path):
     assert client.call(SetBool, "/plant/pause", SetBool.Request(data=True)).success and state() == "inactive"
     assert not summary.exists()
     assert change(Transition.TRANSITION_CLEANUP) and state() == "unconfigured"
+    # a transition the state machine does not have is refused at once (rclpy raises RCLError inside the
+    # service; the call used to go unanswered until the client's own timeout)
+    t0 = time.monotonic()
+    assert not change(Transition.TRANSITION_ACTIVATE) and state() == "unconfigured"
+    assert time.monotonic() - t0 < 10.0
     s = read_json(summary)
     assert s["end"] == "cleaned up" and s["ticks"] >= held
 

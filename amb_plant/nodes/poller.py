@@ -6,7 +6,8 @@ and dispatches what it got to the entity's callback, as rclpy's executors do, so
 (the node's own, parameters, lifecycle) are answered within (entities x the poll period) while the
 loop keeps its pace. ``wait(timeout)`` blocks on an rcl wait set over all of them (no executor) and
 dispatches what is ready: the idle loop of both nodes. A callback that raises is counted and logged,
-never propagated: a running node does not die from a bad call.
+never propagated: a running node does not die from a bad call, and a service call whose callback raised
+is answered (success false and the reason, where the type has them) rather than left to time out.
 """
 
 from __future__ import annotations
@@ -54,6 +55,7 @@ class Poller:
         return self._dispatch(e)
 
     def _dispatch(self, e) -> bool:
+        header = None
         try:
             if isinstance(e, Service):
                 with e.handle:
@@ -73,7 +75,23 @@ class Poller:
                 name = getattr(e, "srv_name", None) or getattr(e, "topic_name", "?")
                 self.node.get_logger().error(f"callback of {name} failed ({self.errors} so far): "
                                              f"{type(exc).__name__}: {exc}")
+            if header is not None:      # the caller gets an answer, not a wait until its own timeout
+                self._refuse(e, header, f"{type(exc).__name__}: {' '.join(str(exc).split())}")
         return True
+
+    @staticmethod
+    def _refuse(service, header, why: str) -> None:
+        """Answer a call whose callback raised: a default response, success false and the reason where the
+        type has those fields (std_srvs, lifecycle_msgs/ChangeState)."""
+        response = service.srv_type.Response()
+        if hasattr(response, "success"):
+            response.success = False
+        if hasattr(response, "message"):
+            response.message = why
+        try:
+            service.send_response(response, header)
+        except Exception:           # noqa: BLE001 - the client is gone: nothing to answer
+            pass
 
     def poll_all(self) -> None:
         """Every entity once."""
