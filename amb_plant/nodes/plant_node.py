@@ -290,7 +290,7 @@ class PlantNode(LifecycleNode):
         if run is None or self.reported:
             return
         self.reported = True
-        self._stop_ticking()      # the realtime runner sends the messages still waiting for slack
+        self._stop_ticking()      # garbage collection back on (runner.finish below sends what still waits)
         run.end(reason)
         self.failed = self.failed or run.failed
         if self.runner is not None:

@@ -113,10 +113,11 @@ class RosPort:
     def outputs(self, k: int, row) -> None:
         run, rec = self.run, self.recorder
         if k % self.every.clock == 0:
-            clock = self.enc_clock.encode(I.stamp_ns(k, run.rate))
+            ns = I.stamp_ns(k, run.rate)
+            clock = self.enc_clock.encode(ns)
             self.pub_clock.publish(clock)
             if rec is not None:
-                rec.write(I.CLOCK, I.stamp_ns(k, run.rate), clock)
+                rec.write(I.CLOCK, ns, clock)
         if k % self.every.state == 0:
             ns = I.stamp_ns(k, run.rate)
             position, velocity = messages.state_fields(row)
