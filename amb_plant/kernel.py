@@ -143,8 +143,8 @@ def contact_tick(t, s, vcx, vcy, p, mon, episodes, n):
         y1 = (xr, yr, vxr, vyr, xb, yb, vxb, vyb)
         g1 = geometry(y1, p)
         pen, fc = g1[0], g1[1]
-        sgn, hold = bearings.before_substep(s, fc, g1[4], h, p, mon)
-        a1 = derivs(ti, y1, vcx, vcy, c0, s0, p, sgn, hold, g1)
+        sgn, hold, gain = bearings.before_substep(s, fc, g1[4], h, p, mon)
+        a1 = derivs(ti, y1, vcx, vcy, c0, s0, p, sgn, hold, gain, g1)
         if pen > 0.0:
             inside += 1
             if not touching:
@@ -166,13 +166,13 @@ def contact_tick(t, s, vcx, vcy, p, mon, episodes, n):
         q = 0.5 * h
         y2 = (xr + q * a1[0], yr + q * a1[1], vxr + q * a1[2], vyr + q * a1[3],
               xb + q * a1[4], yb + q * a1[5], vxb + q * a1[6], vyb + q * a1[7])
-        a2 = derivs(ti + q, y2, vcx, vcy, cm, sm, p, sgn, hold, geometry(y2, p))
+        a2 = derivs(ti + q, y2, vcx, vcy, cm, sm, p, sgn, hold, gain, geometry(y2, p))
         y3 = (xr + q * a2[0], yr + q * a2[1], vxr + q * a2[2], vyr + q * a2[3],
               xb + q * a2[4], yb + q * a2[5], vxb + q * a2[6], vyb + q * a2[7])
-        a3 = derivs(ti + q, y3, vcx, vcy, cm, sm, p, sgn, hold, geometry(y3, p))
+        a3 = derivs(ti + q, y3, vcx, vcy, cm, sm, p, sgn, hold, gain, geometry(y3, p))
         y4 = (xr + h * a3[0], yr + h * a3[1], vxr + h * a3[2], vyr + h * a3[3],
               xb + h * a3[4], yb + h * a3[5], vxb + h * a3[6], vyb + h * a3[7])
-        a4 = derivs(ti + h, y4, vcx, vcy, c1, s1, p, sgn, hold, geometry(y4, p))
+        a4 = derivs(ti + h, y4, vcx, vcy, c1, s1, p, sgn, hold, gain, geometry(y4, p))
         c0, s0 = c1, s1
         w = h / 6.0
         xr += w * (a1[0] + 2.0 * a2[0] + 2.0 * a3[0] + a4[0])
@@ -183,6 +183,10 @@ def contact_tick(t, s, vcx, vcy, p, mon, episodes, n):
         yb += w * (a1[5] + 2.0 * a2[5] + 2.0 * a3[5] + a4[5])
         vxb += w * (a1[6] + 2.0 * a2[6] + 2.0 * a3[6] + a4[6])
         vyb += w * (a1[7] + 2.0 * a2[7] + 2.0 * a3[7] + a4[7])
+        if gain > 0.0:   # the bearing model moved with the rotor surface: its state at the substep's end
+            v_end = geometry((xr, yr, vxr, vyr, xb, yb, vxb, vyb), p)[4]
+            bearings.after_substep(s, v_end, w * (a1[8] + 2.0 * a2[8] + 2.0 * a3[8] + a4[8]) / h,
+                                   abs(a1[9]) + abs(a2[9]) + abs(a3[9]) + abs(a4[9]), h, p, mon)
     s[0], s[1], s[2], s[3], s[4], s[5], s[6], s[7] = xr, yr, vxr, vyr, xb, yb, vxb, vyb
     if touching:
         _store_peak(ep_peak, mon, episodes)

@@ -66,16 +66,22 @@ def rotor_accel(xr, yr, vcx, vcy, cu, su, fx, fy, bx, by, p):
 
 
 @njit(cache=True, inline="always")
-def derivs(t, y, vcx, vcy, cu, su, p, slide_sign, hold, g):
+def derivs(t, y, vcx, vcy, cu, su, p, slide_sign, hold, gain, g):
     """Time derivatives of the state y (eq 7, the order of geometry's y) given its contact g = geometry(y, p).
 
     cu, su: cos and sin of the unbalance angle Omega t + phi at time t (the caller rotates them);
-    slide_sign, hold: the bearing model's friction state over the substep (bearings.before_substep).
+    slide_sign, hold, gain: the bearing model's friction state over the substep (bearings.before_substep).
+    With gain > 0 the friction also carries the model's inertia: the slip v = (v_r - v_b).t + Omega R_r
+    accelerates at a_t = (a_r - a_b).t - v_t v_n / |r_r - r_b| (t turns with the contact normal at
+    v_t / |r_r - r_b|), and bearings.inertia_force adds to the friction for it.
+    Returns the 8 derivatives, the friction [N] against +t and the part of the friction the model's inertia
+    asked for beyond what the contact can give (0 while it holds; bearings.after_substep).
     """
     xr, yr, vxr, vyr, xb, yb, vxb, vyb = y
     pen, fc, nx, ny, slip = g
     fx = 0.0
     fy = 0.0
+    ff = 0.0
     if pen > 0.0:
         ff = bearings.friction(fc, slip, slide_sign, hold, p)
         fx = -fc * nx + ff * ny
@@ -85,7 +91,17 @@ def derivs(t, y, vcx, vcy, cu, su, p, slide_sign, hold, g):
     inv_m = p[INV_M_B]
     axb = (-fx - p[C_B] * vxb - p[K_B] * xb) * inv_m - bx
     ayb = (-fy - p[C_B] * vyb - p[K_B] * yb) * inv_m - by
-    return vxr, vyr, axr, ayr, vxb, vyb, axb, ayb
+    if gain > 0.0 and pen > 0.0:
+        v_t = slip - p[OMEGA] * p[R_R]
+        v_n = (vxr - vxb) * nx + (vyr - vyb) * ny
+        a_t = -(axr - axb) * ny + (ayr - ayb) * nx - v_t * v_n / (pen + p[C_R])
+        df, cut = bearings.inertia_force(fc, ff, a_t, gain, p)
+        axr += df * ny * p[INV_M_R]
+        ayr -= df * nx * p[INV_M_R]
+        axb -= df * ny * inv_m
+        ayb += df * nx * inv_m
+        return vxr, vyr, axr, ayr, vxb, vyb, axb, ayb, ff + df, cut
+    return vxr, vyr, axr, ayr, vxb, vyb, axb, ayb, ff, 0.0
 
 
 @njit(cache=True)

@@ -1,4 +1,4 @@
-"""Inner race of a rolling-element auxiliary bearing, spun up by the contact friction (issue 10's model),
+"""Inner race of a rolling-element auxiliary bearing, spun up by the contact friction,
 without the rest of the kernel: the law, its integrator, and a harness at constant contact force.
 
 The race has one rotational degree of freedom, speed omega_i [rad/s]:
@@ -32,7 +32,8 @@ from numba import njit
 
 
 @njit(cache=True)
-def _drag(omega: float, t0: float, c_d: float) -> float:
+def drag(omega: float, t0: float, c_d: float) -> float:
+    """The race's drag torque T_drag [N m] at speed omega [rad/s]."""
     return (t0 if omega > 0.0 else -t0 if omega < 0.0 else 0.0) + c_d * omega
 
 
@@ -48,6 +49,13 @@ def _slide(omega: float, h: float, torque: float, t0: float, c_d: float, j_i: fl
 
 
 @njit(cache=True)
+def rolling_need(v_r: float, a_r: float, r_b: float, j_i: float, t0: float, c_d: float) -> float:
+    """The friction force [N] on the race that keeps it rolling with a rotor surface moving at v_r [m/s]
+    and accelerating at a_r [m/s^2]: (J_i a_r / R_b + T_drag(v_r / R_b)) / R_b."""
+    return (j_i * a_r / r_b + drag(v_r / r_b, t0, c_d)) / r_b
+
+
+@njit(cache=True)
 def race_step(omega: float, h: float, f_c: float, v_r: float, a_r: float, mu: float, r_b: float, j_i: float,
               t0: float, c_d: float, stuck: bool) -> tuple[float, float, float, bool]:
     """Advance the race speed omega [rad/s] over h [s] at contact force f_c [N] and rotor surface speed
@@ -57,12 +65,12 @@ def race_step(omega: float, h: float, f_c: float, v_r: float, a_r: float, mu: fl
     if f_c <= 0.0:                            # no contact: the race coasts against its drag
         return _slide(omega, h, 0.0, t0, c_d, j_i), 0.0, 0.0, False
     if stuck:
-        need = (j_i * a_r / r_b + _drag(v_r / r_b, t0, c_d)) / r_b   # friction keeping it rolling [N]
+        need = rolling_need(v_r, a_r, r_b, j_i, t0, c_d)
         if abs(need) <= cap:
             return v_r / r_b, -need, 0.0, True
     v_s = v_r - omega * r_b
     if v_s == 0.0:
-        v_s = 1.0 if (j_i * a_r / r_b + _drag(omega, t0, c_d)) > 0.0 else -1.0   # about to slide that way
+        v_s = 1.0 if (j_i * a_r / r_b + drag(omega, t0, c_d)) > 0.0 else -1.0   # about to slide that way
     f_t = cap if v_s > 0.0 else -cap
     end = _slide(omega, h, f_t * r_b, t0, c_d, j_i)
     v_end = v_r + a_r * h - end * r_b
@@ -79,7 +87,7 @@ def race_step(omega: float, h: float, f_c: float, v_r: float, a_r: float, mu: fl
     tau = hi
     omega_tau = (v_r + a_r * tau) / r_b
     work = _work(omega, omega_tau, tau, v_r, a_r, r_b, f_t)
-    need = (j_i * a_r / r_b + _drag(omega_tau, t0, c_d)) / r_b    # rolling for the rest of the step
+    need = (j_i * a_r / r_b + drag(omega_tau, t0, c_d)) / r_b    # rolling for the rest of the step
     return (v_r + a_r * h) / r_b, -(f_t * tau + need * (h - tau)) / h, work, True
 
 

@@ -88,18 +88,55 @@ def test_a_full_run_pressed_against_the_bearing_spins_the_race_up_at_the_hand_ra
     assert t[k90] - t[on] == pytest.approx(hand, rel=0.05)
 
 
-def test_the_rolling_case_study_converges_with_the_substep():
-    """The race is advanced once per substep with its friction held (first order): halving the substep
-    moves the peak and steady forces of the rolling case study (beta = -135, the one that moves most)
-    by less than 0.5 %, as the bush's."""
+def _rolling(*changes):
     from amb_plant import Config, simulate
-    from amb_plant.plant import auto_substeps
 
-    base = Config.load("config/case_study.yaml", ["beta=-135", "bearing.model=rolling"])
-    n = auto_substeps(base)
-    coarse, fine = (simulate(base.with_values({"sim.substeps": m})).summary() for m in (n, 2 * n))
-    for key in ("peak_contact_force_N", "steady_contact_force_N"):
-        assert fine[key] == pytest.approx(coarse[key], rel=0.005)
+    return simulate(Config.load("config/case_study.yaml", ["bearing.model=rolling", *changes]))
+
+
+def _bearing_speed_rms(run) -> float:
+    late = run["t"] >= run["t"][-1] - 0.1
+    return float(np.sqrt(np.mean(run["vx_b"][late] ** 2 + run["vy_b"][late] ** 2)))
+
+
+def test_once_rolling_the_race_dissipates_nothing_over_the_whole_run():
+    """The clutch identity over a whole run: once spun up the race rolls with the rotor surface and the
+    friction does no more slip work, so the case study's slip work at 0.6 s is its value at 20 ms (0.5 %),
+    and both are the independent re-implementation's 128.68 J (its own simulator converged to 1e-5 by step
+    halving, cross-checked with a stiff solver) within 1 %. Its race ends at 1000.5-1000.6 rad/s."""
+    early, whole = (_rolling(f"sim.duration={d}").summary() for d in (0.02, 0.6))
+    assert whole["friction_energy_J"] == pytest.approx(early["friction_energy_J"], rel=0.005)
+    assert whole["friction_energy_J"] == pytest.approx(128.68, rel=0.01)
+    assert whole["race_speed_end_rad_s"] == pytest.approx(1000.55, abs=0.5)
+
+
+@pytest.mark.parametrize("change", ["beta=135", "beta=-135", "bearing.race_inertia=1e-2"])
+def test_the_rolling_case_study_converges_at_the_default_step(change):
+    """Energy, race speed and the bearing's speed at the default (automatic) substep within 0.5 % of their
+    values at 32 substeps per tick (the rolling state is integrated at the kernel's order, its stick force
+    computed at each RK4 stage); peak and steady force within 0.5 % as the bush's. Also for a race 38 times
+    heavier (M_e = J_i/R_b^2 = 4.9 kg against the bearing's 0.1 kg), which an explicit stick force cannot hold."""
+    coarse, fine = _rolling(change), _rolling(change, "sim.substeps=32")
+    c, f = coarse.summary(), fine.summary()
+    for key in ("friction_energy_J", "race_speed_end_rad_s", "peak_contact_force_N", "steady_contact_force_N"):
+        assert c[key] == pytest.approx(f[key], rel=0.005), key
+    assert _bearing_speed_rms(coarse) == pytest.approx(_bearing_speed_rms(fine), rel=0.005)
+
+
+def test_the_rolling_bearing_velocity_is_the_derivative_of_its_position():
+    """Over the steady rub the recorded bearing velocity matches the central difference of its recorded
+    position as closely as the bush's does (the difference's own error): no substep-level chatter of the
+    stick force corrupts it."""
+    from amb_plant import Config, simulate
+
+    def worst(run):
+        late = run["t"] > 0.3
+        fd = np.gradient(run["x_b"], run["t"])
+        return float(np.max(np.abs(fd - run["vx_b"])[late])), float(np.max(np.abs(run["vx_b"][late])))
+
+    bush_err, _ = worst(simulate(Config.load("config/case_study.yaml")))
+    err, peak = worst(_rolling())
+    assert err < 2.0 * bush_err and err < 0.05 * peak
 
 
 def test_friction_energy_of_the_bush_is_mu_f_c_times_the_surface_speed():

@@ -20,4 +20,4 @@ def friction(fc, v, slide_sign, hold, p):
 def before_substep(s, fc, v, h, p, mon):
     if fc > 0.0:
         mon[MON_FRICTION_WORK] += friction(fc, v, 0.0, 0.0, p) * v * h
-    return 0.0, 0.0
+    return 0.0, 0.0, 0.0
