@@ -238,8 +238,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
-    if argv[:1] and argv[0] in NODES and argv[1:] not in (["-h"], ["--help"]):
-        return run_node(argv[0], argv[1:])  # argparse would take the node's --ros-args for its own options
+    if argv[:1] and argv[0] in NODES:   # argparse would take the node's --ros-args (and --help) for its own
+        return run_node(argv[0], argv[1:])
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)

@@ -3,18 +3,7 @@
 Every message is stamped with logical time: sample k is at t_k = k / sim.rate_hz, stamp nanoseconds
 ``stamp_ns(k, rate)``. Topic names are relative, so a namespace or remap moves them all.
 
-| topic | type | fields (SI units) |
-|---|---|---|
-| /clock | rosgraph_msgs/Clock | logical time of the current sample (best effort) |
-| amb/sensor | sensor_msgs/JointState | SENSOR_JOINTS; position [m, m, rad], velocity [nan, nan, rad/s] |
-| amb/command | geometry_msgs/Vector3Stamped | vector.x, vector.y = V_cx, V_cy [V]; stamp = the sample it answers |
-| amb/contact | geometry_msgs/Vector3Stamped | x = f_c [N] at t_k, y, z = peak f_c [N], contact share of window k |
-| amb/state | sensor_msgs/JointState | STATE_JOINTS; position [m] ([rad]), velocity [m/s] ([rad/s]); true state at t_k |
-| amb/flash_temperature | sensor_msgs/Temperature | ambient + Blok flash rise (eqs 10-11) [deg C], while in contact |
-| amb/synchronous | geometry_msgs/Vector3Stamped | controller: x, y = u_r, v_r (eq 9) [m], z = phase lag [deg] |
-| amb/harmonic | geometry_msgs/Vector3Stamped | controller: x, y = harmonic voltage coefficient [V], z = 1 if on |
-| amb/config | std_msgs/String | JSON object of the plant's parameters (params keys); transient local |
-| /diagnostics | diagnostic_msgs/DiagnosticArray | plant and controller status, about 1 Hz wall time |
+MEANING below says what each topic carries (fields in SI units); TYPES gives its message type.
 
 amb/state's race_spin is the rolling model's inner race (angle, speed; 0 for the bush). amb/contact's window
 k is tick k alone, or with a decimation ticks k ... before the next message (runners.window).
@@ -55,12 +44,33 @@ TYPES = {
     DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray",
 }
 
+# what each topic carries, in SI units (the nodes' --help and the README's interface table)
+MEANING = {
+    CLOCK: "logical time of the current sample (best effort)",
+    SENSOR: "SENSOR_JOINTS; position [m, m, rad], velocity [nan, nan, rad/s]",
+    COMMAND: "vector.x, vector.y = V_cx, V_cy [V]; stamp = the sample it answers",
+    CONTACT: "x = f_c [N] at t_k, y, z = peak f_c [N], contact share of window k",
+    STATE: "STATE_JOINTS; position [m] ([rad]), velocity [m/s] ([rad/s]); true state at t_k",
+    FLASH: "ambient + Blok flash rise (eqs 10-11) [deg C], while in contact",
+    SYNCHRONOUS: "controller: x, y = u_r, v_r (eq 9) [m], z = phase lag [deg]",
+    HARMONIC: "controller: x, y = harmonic voltage coefficient [V], z = 1 if on",
+    CONFIG: "JSON object of the plant's parameters (params keys); transient local",
+    DIAGNOSTICS: "plant and controller status, about 1 Hz wall time",
+}
+
 PLANT_NODE = "plant"
 CONTROLLER_NODE = "controller"
 PLANT_STATUS = ": plant"   # /diagnostics: the plant's status is named "<node's fully qualified name>: plant"
 # services, under the node's name (~/...)
 INJECT_SHOCK, CONTACT_STATE, RESET, PAUSE = "inject_shock", "contact_state", "reset", "pause"
 ENABLE_HARMONIC = "enable_harmonic"
+SERVICES = {   # name -> (type, what it does)
+    INJECT_SHOCK: ("std_srvs/srv/Trigger", "apply the shock the shock.* parameters describe, at the next tick"),
+    CONTACT_STATE: ("std_srvs/srv/Trigger", "success = in contact now; message = the contact state as JSON"),
+    RESET: ("std_srvs/srv/Trigger", "restart at tick 0 with the current parameters (a new bag name if recording)"),
+    PAUSE: ("std_srvs/srv/SetBool", "true: deactivate (stop ticking), false: activate"),
+    ENABLE_HARMONIC: ("std_srvs/srv/SetBool", "controller: switch the synchronous-harmonic compensation"),
+}
 
 
 def stamp_ns(tick: int, rate_hz: float) -> int:

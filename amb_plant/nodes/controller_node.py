@@ -30,6 +30,7 @@ from amb_controller import laws
 from .. import interface as I
 from ..cdr import CdrError, Vector3StampedEncoder, decode_joint_state
 from ..frames import phase_lag_deg
+from .node_cli import Usage
 from .parameters import NodeParam, NodeParameters
 from .poller import Poller
 from .runtime import COMMAND_OUT, SENSOR_IN, Diagnostics, run_node, running, write_summary
@@ -41,11 +42,19 @@ OWN = (
     NodeParam("summary_path", "", "", "write the controller's counts and CPU use as JSON here when it ends "
               "(empty = do not)"),
 )
+USAGE = Usage(
+    I.CONTROLLER_NODE, "The AMB controller: the law named by controller.law (amb_controller.laws) answering "
+    "each amb/sensor sample on amb/command.", OWN,
+    tuple((t, I.TYPES[t], I.MEANING[t]) for t in (I.COMMAND, I.SYNCHRONOUS, I.HARMONIC, I.DIAGNOSTICS)),
+    ((I.SENSOR, I.TYPES[I.SENSOR], I.MEANING[I.SENSOR]),),
+    (("~/" + I.ENABLE_HARMONIC, *I.SERVICES[I.ENABLE_HARMONIC]),))
 IDLE = 0.01  # s: longest wait for a sample; then every service is polled (and a stop request seen)
 
 
 class ControllerNode(Node):
     """Thin ROS shell over a law of amb_controller.laws; its settings are the controller.* parameters."""
+
+    USAGE = USAGE
 
     def __init__(self, **kwargs):
         super().__init__(I.CONTROLLER_NODE, allow_undeclared_parameters=True, **kwargs)

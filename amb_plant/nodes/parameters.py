@@ -11,6 +11,7 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from .node_cli import changed_parameters
 from ..params import ALIASES, BY_KEY as _SCHEMA_BY_KEY, SCHEMA, Config, ParameterError
 
 
@@ -110,6 +111,9 @@ class NodeParameters:
         self.values = {name: p.check(node.get_parameter(name).value) for name, p in self.own.items()}
         self.listeners: list = []
         node.add_on_set_parameters_callback(self._on_set)
+        changed = changed_parameters(self.config, self.values, own)
+        node.get_logger().info("parameters other than the defaults: " + ", ".join(changed) if changed else
+                               "every parameter at its default (`--help` lists them)")
 
     def _on_set(self, params: list[Parameter]) -> SetParametersResult:
         changes, own = {}, {}

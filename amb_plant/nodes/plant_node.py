@@ -38,7 +38,7 @@ from ..tick_probe import TickProbe
 from ..timing import Thresholds
 from .parameters import NodeParameters
 from .plant_commands import CommandIntake
-from .plant_params import OWN, REALTIME_DECIMATION
+from .plant_params import OWN, REALTIME_DECIMATION, USAGE
 from .plant_report import PlantReport
 from .plant_services import PlantServices
 from .poller import Poller
@@ -54,6 +54,8 @@ SUCCESS, FAILURE = TransitionCallbackReturn.SUCCESS, TransitionCallbackReturn.FA
 
 class PlantNode(LifecycleNode):
     """Thin ROS shell over a PlantRun; ``run()`` drives it until the run ends or ROS shuts down."""
+
+    USAGE = USAGE
 
     def __init__(self, **kwargs):
         super().__init__(I.PLANT_NODE, allow_undeclared_parameters=True, **kwargs)

@@ -3,9 +3,11 @@ README table and `amb experiment` read them from here."""
 
 from __future__ import annotations
 
+from .. import interface as I
 from ..commands import POLICIES
 from ..runners import MODES
 from ..timing import Thresholds
+from .node_cli import Usage
 from .parameters import NodeParam
 
 REALTIME_DECIMATION = 10   # /clock, amb/state, amb/contact every this many ticks in realtime by default
@@ -64,3 +66,15 @@ OWN = (
     NodeParam("bag_force", False, "", "overwrite an existing bag at `bag` (not at the names taken after ~/reset)",
               read_only=True),
 )
+
+
+def _topic(name: str) -> tuple[str, str, str]:
+    return name, I.TYPES[name], I.MEANING[name]
+
+
+USAGE = Usage(
+    I.PLANT_NODE, "The touchdown plant: rotor, auxiliary bearing and AMB at sim.rate_hz, publishing the "
+    "displacement sensors and taking the controller's voltages (a lifecycle node; README, ROS interface).", OWN,
+    tuple(_topic(t) for t in (I.CLOCK, I.SENSOR, I.CONTACT, I.STATE, I.FLASH, I.CONFIG, I.DIAGNOSTICS)),
+    (_topic(I.COMMAND),),
+    tuple(("~/" + name, *I.SERVICES[name]) for name in (I.INJECT_SHOCK, I.CONTACT_STATE, I.RESET, I.PAUSE)))

@@ -13,19 +13,22 @@ import contextlib
 import faulthandler
 import os
 import signal
+import sys
 import threading
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import ExternalShutdownException
 from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy
 
-from . import dds_profile
+from . import dds_profile, node_cli
 from ..cdr import DiagnosticsEncoder
 from ..cli_options import error
 from ..exitcodes import BAD_INPUT, FAILED, OK
 from ..interface import DIAGNOSTICS
 from ..jsonio import dumps
+from ..params import ParameterError
 
 RELIABLE = QoSProfile(depth=1000, reliability=QoSReliabilityPolicy.RELIABLE)
 LATCHED = QoSProfile(depth=1, reliability=QoSReliabilityPolicy.RELIABLE, durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
@@ -168,10 +171,23 @@ def one_line(exc: BaseException) -> str:
 def run_node(node_class, args: list[str] | None = None) -> int:
     """Init ROS, run ``node_class`` until it ends or a stop signal arrives, shut down; returns the exit code.
 
+    ``--help`` prints ``node_class.USAGE`` (node_cli) and returns 0 before ROS starts; arguments outside
+    --ros-args and unreadable params files are BAD_INPUT in one line.
+
     The node's ``finish(reason)`` is called on every path (idempotent) so that its summary and bag are
     written; ``node.failed`` (a reason string, or empty) makes the exit code FAILED. An error of this
     project while the node is being built (bad parameters, a bag that exists) is BAD_INPUT.
     """
+    argv = list(sys.argv if args is None else args)
+    usage = node_class.USAGE
+    if node_cli.wants_help(argv):
+        node_cli.print_help(usage)
+        return OK
+    try:
+        node_cli.check_arguments(argv, usage.name)
+    except ParameterError as exc:
+        error(str(exc))
+        return BAD_INPUT
     faulthandler.enable()      # a crash in native code (rcl, DDS) leaves the Python stack in the log
     for sig in STOP_SIGNALS:
         signal.signal(sig, lambda signum, frame: STOP.set())
@@ -180,7 +196,11 @@ def run_node(node_class, args: list[str] | None = None) -> int:
     except dds_profile.DdsProfileError as exc:
         error(str(exc))
         return BAD_INPUT
-    rclpy.init(args=args, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    try:
+        rclpy.init(args=argv, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    except RCLError as exc:
+        error(node_cli.init_error(exc, usage.name))
+        return BAD_INPUT
     node = None
     code = OK
     try:

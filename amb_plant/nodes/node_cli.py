@@ -1,0 +1,116 @@
+"""The node executables' own command line, before ROS starts: ``--help``, arguments outside ``--ros-args``
+and ``--params-file`` errors, each answered in one line instead of a node that starts and waits, or an
+RCLError traceback; and the start log's list of the parameters that differ from their defaults."""
+
+from __future__ import annotations
+
+import os
+import sys
+from typing import NamedTuple
+
+from ..params import SCHEMA, ParameterError
+
+
+class Usage(NamedTuple):
+    """What ``--help`` says about a node: its name, what it does, its own settings (parameters.NodeParam),
+    the topics it publishes and subscribes to and its services, each (name, type, meaning)."""
+
+    name: str
+    summary: str
+    own: tuple
+    publishes: tuple
+    subscribes: tuple
+    services: tuple
+
+
+HELP = ("-h", "--help")
+ROS_FLAGS = ("-p", "--param", "--params-file", "-r", "--remap", "-e", "--enclave", "--log-level")
+
+
+def help_text(usage: Usage) -> str:
+    """The node's parameters (its own, then the physics keys of params.SCHEMA) with units, ranges and
+    defaults, its topics and services."""
+    lines = [f"usage: {usage.name} [--help] [--ros-args [-p NAME:=VALUE]... [--params-file FILE] [-r FROM:=TO]...]",
+             "", usage.summary, "",
+             f"{usage.name}'s own parameters (-p NAME:=VALUE after --ros-args):"]
+    lines += [f"  {p.name} = {p.default!r}: {p.doc} [{p.unit or '-'}], allowed {p.range_text()}" for p in usage.own]
+    lines += ["", "physics parameters (the same keys as `amb params`, config/*.yaml and --set; the paper's symbols "
+              "are accepted at start, e.g. -p k_b:=3e8):"]
+    lines += [f"  {p.key}{f' ({p.symbol})' if p.symbol else ''} = {p.default!r} [{p.unit or '-'}], allowed "
+              f"{p.range_text()}: {p.doc}" for p in SCHEMA]
+    for title, rows in (("publishes", usage.publishes), ("subscribes to", usage.subscribes),
+                        ("services (under the node's name)", usage.services)):
+        lines += ["", f"{title}:"] + [f"  {name} ({kind}): {doc}" for name, kind, doc in rows]
+    lines += ["", "ROS_DOMAIN_ID and ROS_AUTOMATIC_DISCOVERY_RANGE apply as for any ROS 2 node; DDS stays on "
+              "127.0.0.1 unless AMB_DDS_INTERFACE names an interface (README)."]
+    return "\n".join(lines)
+
+
+def split(argv: list[str]) -> tuple[list[str], list[str]]:
+    """(the arguments outside ``--ros-args`` ... ``--``, those inside), the program name left out."""
+    user: list[str] = []
+    ros: list[str] = []
+    inside = False
+    for arg in argv[1:]:
+        if arg == "--ros-args":
+            inside = True
+        elif arg == "--" and inside:
+            inside = False
+        else:
+            (ros if inside else user).append(arg)
+    return user, ros
+
+
+def wants_help(argv: list[str]) -> bool:
+    """``-h`` or ``--help`` outside ``--ros-args``."""
+    return any(a in HELP for a in split(argv)[0])
+
+
+def print_help(usage: Usage) -> None:
+    """help_text on stdout; a reader that stops early (``plant --help | head``) is not an error."""
+    try:
+        print(help_text(usage), flush=True)
+    except BrokenPipeError:
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+
+
+def check_arguments(argv: list[str], name: str) -> None:
+    """Refuse, in one line (ParameterError), an argument outside ``--ros-args`` (rclpy would ignore it:
+    ``plant -p k_b:=3e8`` would run the defaults) and a ``--params-file`` that is missing or unreadable."""
+    user, ros = split(argv)
+    stray = [a for a in user if a not in HELP]
+    if stray and stray[0] in ROS_FLAGS:
+        hint = " ".join(argv[1:]).replace(stray[0], "--ros-args " + stray[0], 1)
+        raise ParameterError(f"{name}: argument {stray[0]!r} is outside --ros-args and would be ignored: "
+                             f"write `{name} {hint}` (`{name} --help` lists the parameters)")
+    if stray:
+        raise ParameterError(f"{name}: unexpected argument {stray[0]!r}: the node takes --help and ROS arguments "
+                             f"after --ros-args (`{name} --help` lists the parameters)")
+    for i, arg in enumerate(ros):
+        if arg == "--params-file":
+            path = ros[i + 1] if i + 1 < len(ros) else ""
+            if not path or path.startswith("-"):
+                raise ParameterError(f"{name}: --params-file needs a file name")
+            try:
+                with open(path):
+                    pass
+            except OSError as exc:
+                raise ParameterError(f"{name}: --params-file {path}: {exc.strerror}") from None
+
+
+def init_error(exc: Exception, name: str) -> str:
+    """One line for rclpy.init's RCLError (a params file that does not parse, a malformed argument)."""
+    text = " ".join(str(exc).split())
+    marker = "Couldn't parse params file: '--params-file "
+    if marker in text:
+        path, _, rest = text.partition(marker)[2].partition("'. Error: ")
+        reason = rest.split(", at ")[0]
+        return (f"{name}: --params-file {path}: not a ROS 2 parameter file ({reason}; the layout is "
+                "`node_name: {ros__parameters: {key: value}}`, `/**` for every node: config/nodes.yaml)")
+    return f"{name}: ROS could not start: {text.split(', at ')[0]}"
+
+
+def changed_parameters(config, own_values: dict, own: tuple) -> list[str]:
+    """``key=value`` for every parameter that differs from its default (the physics keys, then the node's)."""
+    out = [f"{p.key}={config[p.key]!r}" for p in SCHEMA if config[p.key] != p.default]
+    return out + [f"{p.name}={own_values[p.name]!r}" for p in own if own_values[p.name] != p.default]
