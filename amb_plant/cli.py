@@ -242,13 +242,18 @@ def main(argv: list[str] | None = None) -> int:
         return run_node(argv[0], argv[1:])
     args = build_parser().parse_args(argv)
     try:
-        return args.func(args)
+        code = args.func(args)
+        sys.stdout.flush()         # here, so that a closed pipe is seen below, not at exit
+        return code
     except (ParameterError, BagError, StudyError) as exc:
         error(exc)
         return 2
     except KeyboardInterrupt:
         print("amb: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:        # `amb params | head`: the reader has what it wanted
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
 
 
 

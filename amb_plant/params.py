@@ -7,6 +7,7 @@ aliases wherever a key is. Angles given in degrees carry ``_deg`` in their key.
 
 from __future__ import annotations
 
+import difflib
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -197,12 +198,23 @@ BY_KEY: dict[str, Param] = {p.key: p for p in SCHEMA}
 ALIASES: dict[str, str] = {p.symbol: p.key for p in SCHEMA if p.symbol}
 
 
+def suggest(key: str) -> str:
+    """The keys and paper symbols closest to a misspelt ``key`` (difflib), as a hint; `amb params` otherwise."""
+    names = [*BY_KEY, *ALIASES]
+    near = difflib.get_close_matches(key, names, n=4, cutoff=0.6)
+    near += [n for n in difflib.get_close_matches(key.split(".")[-1], [k.split(".")[-1] for k in BY_KEY], n=4,
+                                                  cutoff=0.75) for n in [next(k for k in BY_KEY if k.endswith("." + n))]
+             if n not in near]
+    near = list(dict.fromkeys(f"{n} ({ALIASES[n]})" if n in ALIASES else n for n in near))[:4]
+    return f"did you mean {', '.join(near)}? (`amb params` lists every key)" if near else \
+        "`amb params` lists every key and symbol"
+
+
 def resolve(key: str) -> Param:
     """The Param for a key or paper symbol; ParameterError naming close keys if unknown."""
     key = ALIASES.get(key, key)
     if key not in BY_KEY:
-        near = [k for k in BY_KEY if key.split(".")[-1] in k] or sorted(ALIASES)
-        raise ParameterError(f"unknown parameter {key!r}: known keys include {', '.join(near[:8])}")
+        raise ParameterError(f"unknown parameter {key!r}: {suggest(key)}")
     return BY_KEY[key]
 
 
@@ -288,7 +300,8 @@ def read_yaml(path: str | Path) -> Mapping[str, Any]:
     if not path.is_file():
         raise ParameterError(f"config file {str(path)!r} does not exist")
     try:
-        tree = yaml.safe_load(path.read_text(encoding="utf-8")) or {}
+        with path.open(encoding="utf-8") as f:      # a stream: YAML's messages then name the file
+            tree = yaml.safe_load(f) or {}
     except (yaml.YAMLError, UnicodeDecodeError, OSError) as exc:
         raise ParameterError(f"config file {str(path)!r} is not readable YAML: {_one_line(exc)}") from None
     if not isinstance(tree, Mapping):

@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 
 from amb_plant.events import OUTCOMES
+from amb_plant.params import Config, ParameterError
 
 SIM_KEYS = {"peak_contact_force_N", "steady_contact_force_N", "contact_episodes", "in_contact_at_end", "outcome",
             "phase_lag_deg", "orbit_radius_m", "max_displacement_m", "ticks", "sim_time_s", "wall_time_s",
@@ -227,3 +228,29 @@ def test_a_degraded_realtime_run_warns_and_exits_0(monkeypatch, capsys):
     assert [line for line in err if "timing" in line] == [
         "amb: warning: realtime timing degraded: command age p50 3 ticks, 2 beyond controller.delay_samples = 1 "
         "(held up to 1 beyond)"]
+
+
+@pytest.mark.parametrize("given, near", [("k_bb", "k_b (bearing.stiffness)"), ("bearing.stifness", "bearing.stiffness"),
+                                         ("controller.kpp", "controller.kp")])
+def test_an_unknown_key_suggests_the_nearest(given, near):
+    from amb_plant.params import resolve
+
+    with pytest.raises(ParameterError, match="did you mean") as err:
+        resolve(given)
+    assert str(err.value).split("did you mean ")[1].startswith(near)
+
+
+def test_a_bad_yaml_file_is_named_in_the_message(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("bearing: [1,\n")
+    with pytest.raises(ParameterError) as err:
+        Config.load(bad)
+    assert str(bad) in str(err.value).split("readable YAML:")[1] and "<unicode string>" not in str(err.value)
+
+
+def test_output_into_a_closed_pipe_is_not_an_error():
+    proc = subprocess.Popen([sys.executable, "-m", "amb_plant.cli", "params"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE)
+    proc.stdout.close()                       # the reader went away, as `| head` does
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=60) == 0 and "Traceback" not in err
