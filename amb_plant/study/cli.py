@@ -10,6 +10,7 @@ from ..events import DIVERGED
 from ..exitcodes import INTERRUPTED, OK
 from ..jsonio import dumps
 from ..params import Config, read_yaml
+from .runs import INVALID
 from .store import SAMPLES
 
 DEFAULT_BETA = "-180:165:15"
@@ -53,18 +54,18 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 def cmd_sweep(args) -> int:
     from .engine import run_study
-    from .spec import build, parse_grid, parse_mark
+    from .spec import build, check_section, parse_grid, parse_mark
 
     path = config_path(args)
     tree = dict(read_yaml(path)) if path is not None else {}
-    section = tree.pop("study", None)
+    section = check_section(tree.pop("study", None))
     base = Config.from_sections(tree, config_overrides(args))
     axes = list(args.axis)
     for name, text in (("beta", args.beta), ("V", args.V)):
         if text is not None:
             parse_grid(text, name)  # its error names --beta / --V as typed
             axes.append(f"{name}={text}")
-    if not axes and not (section or {}).get("axes"):
+    if not axes and not section.get("axes"):
         axes = [f"beta={DEFAULT_BETA}"]
     spec = build(section, axes=axes, vary=args.vary, samples=args.samples, sampler=args.sampler, seed=args.seed)
     marks = [parse_mark(m, spec) for m in args.mark]
@@ -73,10 +74,16 @@ def cmd_sweep(args) -> int:
     result = run_study(spec, base, args.out, workers=args.workers, scheduler=args.scheduler, batch=args.batch,
                        resume=args.resume, force=args.force, progress=not args.json, marks=marks)
     totals = {e: sum(c["events"][e]["count"] for c in result.cells) for e in result.cells[0]["events"]}
+    totals[INVALID] = sum(c["invalid"] for c in result.cells)
     if totals[DIVERGED]:
         warn(f"{totals[DIVERGED]} of {len(result.rows)} runs diverged (the state became non-finite or left the "
              f"bearing: no touchdown outcome); they are counted as the outcome {DIVERGED!r} and kept in "
-             f"{result.out / SAMPLES}")
+             f"{result.out / SAMPLES}, and left out of the peak-force and episode quantiles")
+    if totals[INVALID]:
+        first = next(r["invalid_reason"] for r in result.rows if r["outcome"] == INVALID)
+        warn(f"{totals[INVALID]} of {len(result.rows)} samples are invalid, not run: the configuration refuses "
+             f"their inputs (the first: {first}); they are counted as {INVALID!r} with the reason in "
+             f"{result.out / SAMPLES}, and left out of the probabilities")
     if args.json:
         print(dumps({"complete": result.complete, "samples": len(result.rows), "samples_total": spec.total,
                      "cells": len(result.cells), "events": totals, "files": [str(f) for f in result.files]}))

@@ -104,6 +104,9 @@ def probability_figure(spec: StudySpec, cells: list[dict[str, Any]], path: Path,
 
         panels.append((f"P({e})", p, interval if sampled else None, "viridis"))
     note = f"{spec.samples} samples per cell ({spec.sampler})"
+    invalid = sum(c["invalid"] for c in cells)
+    if invalid:
+        note += f"; {invalid} invalid samples left out"
     if sampled:
         note += (f"; hatched: 95 % Wilson interval wider than {WIDE:g}" if len(spec.axes) == 2
                  else "; band: 95 % Wilson interval")
@@ -111,7 +114,10 @@ def probability_figure(spec: StudySpec, cells: list[dict[str, Any]], path: Path,
 
 
 def peak_force_figure(spec: StudySpec, cells: list[dict[str, Any]], path: Path, marks: Sequence[Mark] = ()) -> None:
-    """The p5, p50 and p95 of the peak contact force per cell [kN]."""
+    """The p5, p50 and p95 of the peak contact force per cell [kN], over the runs that did not diverge (the
+    title says how many did)."""
     panels = [(f"peak contact force, p{q}", lambda c, q=q: None if c["peak_force_N"][f"p{q}"] is None
                else c["peak_force_N"][f"p{q}"] / 1e3, None, "magma") for q in QUANTILES]
-    _panels(spec, cells, panels, path, "kN", None, marks=marks)
+    diverged = sum(c["quantile_diverged_left_out"] for c in cells)
+    note = f"{diverged} diverged runs left out (their peaks are not touchdowns)" if diverged else ""
+    _panels(spec, cells, panels, path, "kN", None, note, marks)

@@ -3,6 +3,11 @@
 This is what a Dask worker executes (and what the sequential baseline of bench/bench_study.py calls
 directly). A sample row holds its cell and index, its inputs under their schema keys [SI] and the outputs
 OUTPUTS, so that samples.jsonl can be re-analysed without this package.
+
+Each sample's configuration is checked before it runs: inputs that the configuration refuses together (the
+relations between keys, e.g. c_r < c_m with both varied; or a substep count preflight refuses) give a row
+with the outcome INVALID, its reason under ``invalid_reason`` and the other outputs null, instead of ending
+the study: the sample is done (a resume does not run it again), and the statistics leave it out.
 """
 
 from __future__ import annotations
@@ -11,8 +16,9 @@ import signal
 from collections.abc import Sequence
 from typing import Any
 
-from ..params import Config
+from ..params import Config, ParameterError
 
+INVALID = "invalid"   # the outcome of a sample whose inputs the configuration refuses (module doc): not run
 OUTPUTS = ("outcome", "stator_contact", "peak_contact_force_N", "steady_contact_force_N", "contact_episodes",
            "max_displacement_m", "end")
 Item = tuple[int, int, dict[str, float]]  # (cell, sample index, inputs)
@@ -24,8 +30,13 @@ def run_batch(base: Config, items: Sequence[Item]) -> list[dict[str, Any]]:
 
     rows = []
     for cell, index, values in items:
-        s = simulate(base.with_values(values)).summary()
-        rows.append({"cell": cell, "sample": index, **values, **{k: s[k] for k in OUTPUTS}})
+        row = {"cell": cell, "sample": index, **values}
+        try:
+            s = simulate(base.with_values(values)).summary()
+        except ParameterError as err:
+            rows.append({**row, **dict.fromkeys(OUTPUTS), "outcome": INVALID, "invalid_reason": str(err)})
+            continue
+        rows.append({**row, **{k: s[k] for k in OUTPUTS}})
     return rows
 
 

@@ -33,6 +33,7 @@ from scipy import stats
 from ..params import Config, ParameterError, resolve
 from . import StudyError
 
+SECTION = ("axes", "vary", "samples", "sampler", "seed")   # the entries of a YAML study: section
 SAMPLERS = ("mc", "lhs", "sobol")  # plain Monte Carlo, Latin hypercube, scrambled Sobol' (scipy.stats.qmc)
 U_MIN = 1e-9                       # unit points are clipped to [U_MIN, 1 - U_MIN] (module doc)
 KINDS = {  # name: (parameter names, checks as (condition, text), frozen scipy distribution)
@@ -136,9 +137,11 @@ class StudySpec:
                 "samples": self.samples, "sampler": self.sampler, "seed": self.seed}
 
     def validate(self, base: Config) -> list[str]:
-        """Refuse, before any work, a study some sample of which Config would refuse: each varied key's
-        support against its range, then every cell with the varied keys at their medians and each one at
-        its extremes (the relations between keys, e.g. c_r < c_m). Returns preflight's notes, once each."""
+        """Refuse, before any work, a study Config would refuse: each varied key's support against its
+        range, then every cell with the varied keys at their medians and each one at its extremes (the
+        relations between keys, e.g. c_r < c_m). Samples that break a relation only jointly (c_r and c_m
+        both varied) are found as they run (runs.INVALID). Returns preflight's notes and the notes of Config
+        beyond base's own, once each."""
         from ..preflight import check
 
         for key, dist in self.vary:
@@ -158,7 +161,7 @@ class StudySpec:
             for probe in probes:
                 try:
                     cfg = base.with_values({**cell, **probe})
-                    notes += [n for n in (*cfg.notes, *check(cfg)) if n not in notes]
+                    notes += [n for n in (*cfg.notes, *check(cfg)) if n not in notes and n not in base.notes]
                 except ParameterError as err:
                     where = ", ".join(f"{label(k)} = {v:g}" for k, v in {**cell, **probe}.items())
                     raise StudyError(f"study: at {where}: {err}") from None
@@ -210,17 +213,33 @@ def _pairs(items: Iterable[str], option: str) -> list[tuple[str, str]]:
     return out
 
 
+def check_section(section: Any) -> dict[str, Any]:
+    """A YAML ``study:`` section as a dict (None: empty), refused in one line naming the entry, its value and
+    what is allowed unless it is a mapping of SECTION entries whose axes and vary are mappings."""
+    if section is None:
+        return {}
+    if not isinstance(section, Mapping):
+        raise StudyError(f"study = {section!r} is not a mapping: allowed entries {', '.join(SECTION)}, e.g. "
+                         "study: {axes: {beta: [-135, 135]}, samples: 16}")
+    unknown = set(section) - set(SECTION)
+    if unknown:
+        raise StudyError(f"study: unknown entries {', '.join(sorted(map(str, unknown)))}: allowed "
+                         f"{', '.join(SECTION)}")
+    for name, example in (("axes", "{beta: [-135, 135]}"), ("vary", "{mu: 'uniform:0.05:0.15'}")):
+        value = section.get(name)
+        if value is not None and not isinstance(value, Mapping):
+            raise StudyError(f"study.{name} = {value!r} is not a mapping: allowed KEY: VALUES entries, e.g. "
+                             f"{name}: {example}")
+    return dict(section)
+
+
 def build(section: Mapping[str, Any] | None = None, *, axes: Iterable[str] = (), vary: Iterable[str] = (),
           samples: int | None = None, sampler: str | None = None, seed: int | None = None) -> StudySpec:
-    """A StudySpec from a YAML ``study:`` section, then command-line items on top (an ``--axis`` or ``--vary``
-    replaces the section's entry for the same key; samples, sampler and seed replace its values)."""
-    section = dict(section or {})
-    unknown = set(section) - {"axes", "vary", "samples", "sampler", "seed"}
-    if unknown:
-        raise StudyError(f"study: unknown entries {', '.join(sorted(unknown))}: allowed axes, vary, samples, "
-                         "sampler, seed")
+    """A StudySpec from a YAML ``study:`` section (check_section), then command-line items on top (an ``--axis``
+    or ``--vary`` replaces the section's entry for the same key; samples, sampler and seed replace its values)."""
+    section = check_section(section)
     grid: dict[str, tuple[float, ...]] = {}
-    where_axes = [("study.axes", k, ",".join(map(str, v)) if isinstance(v, list) else str(v))
+    where_axes = [("study.axes", str(k), ",".join(map(str, v)) if isinstance(v, list) else str(v))
                   for k, v in dict(section.get("axes") or {}).items()]
     for where, name, text in where_axes + [("--axis", k, t) for k, t in _pairs(axes, "--axis")]:
         key = _key(name, f"{where} {name}")
@@ -232,7 +251,7 @@ def build(section: Mapping[str, Any] | None = None, *, axes: Iterable[str] = (),
                 raise StudyError(f"{where} {name}: {err}") from None
         grid[key] = values
     dists: dict[str, Distribution] = {}
-    where_vary = [("study.vary", k, str(v)) for k, v in dict(section.get("vary") or {}).items()]
+    where_vary = [("study.vary", str(k), str(v)) for k, v in dict(section.get("vary") or {}).items()]
     for where, name, text in where_vary + [("--vary", k, t) for k, t in _pairs(vary, "--vary")]:
         key = _key(name, f"{where} {name}")
         dists[key] = Distribution.parse(text, f"{where} {name}=")

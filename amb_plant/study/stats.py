@@ -1,9 +1,12 @@
 """Per-cell statistics of a study: outcome probabilities with Wilson intervals, force and episode quantiles.
 
-The probability of an event in a cell is its count over the cell's samples, with the Wilson score interval
-at CONFIDENCE (scipy.stats.binomtest(...).proportion_ci(method="wilson")): unlike the normal approximation
-it stays inside [0, 1] and is not empty at 0 or n counts. Events: every outcome (events.OUTCOMES, which
-partition the samples) and stator contact, which may come with any outcome.
+The probability of an event in a cell is its count over the cell's valid samples (not runs.INVALID: inputs
+the configuration refused, so nothing ran), with the Wilson score interval at CONFIDENCE
+(scipy.stats.binomtest(...).proportion_ci(method="wilson")): unlike the normal approximation it stays
+inside [0, 1] and is not empty at 0 or n counts. Events: every outcome (events.OUTCOMES, which partition
+the valid samples) and stator contact, which may come with any outcome. The peak-force and episode
+quantiles are over the runs with a touchdown outcome: a diverged run's numbers are those of a non-finite or
+runaway state (one RK4 substep per tick: 304 kN at 0.2 ms), not of a touchdown; it is left out, and counted.
 """
 
 from __future__ import annotations
@@ -14,7 +17,8 @@ from typing import Any
 import numpy as np
 from scipy.stats import binomtest
 
-from ..events import OUTCOMES
+from ..events import DIVERGED, OUTCOMES
+from .runs import INVALID
 from .spec import StudySpec
 
 CONFIDENCE = 0.95
@@ -35,22 +39,28 @@ def _hit(event: str, row: dict[str, Any]) -> bool:
 
 
 def cell_stats(spec: StudySpec, rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
-    """One dict per cell (cell order): its axis values, samples n, and per event count, p, ci_low, ci_high
-    (None for a cell without samples), then p5/p50/p95 of the peak contact force [N] and episode count."""
+    """One dict per cell (cell order): its axis values, ``samples`` (on disk) and ``invalid`` (of them); per
+    event count, p, ci_low, ci_high over the samples - invalid valid ones (None for a cell without any); then
+    p5/p50/p95 of the peak contact force [N] and episode count over ``quantile_runs`` runs, the
+    ``quantile_diverged_left_out`` diverged ones left out (module doc)."""
     by_cell: list[list[dict[str, Any]]] = [[] for _ in spec.cells]
     for r in rows:
         by_cell[r["cell"]].append(r)
     out = []
     for cell, (grid, members) in enumerate(zip(spec.cells, by_cell)):
-        n = len(members)
-        entry: dict[str, Any] = {"cell": cell, **grid, "samples": n, "events": {}}
+        valid = [r for r in members if r["outcome"] != INVALID]
+        n = len(valid)
+        entry: dict[str, Any] = {"cell": cell, **grid, "samples": len(members), "invalid": len(members) - n,
+                                 "events": {}}
         for event in EVENTS:
-            k = sum(_hit(event, r) for r in members)
+            k = sum(_hit(event, r) for r in valid)
             lo, hi = wilson(k, n) if n else (None, None)
             entry["events"][event] = {"count": k, "p": k / n if n else None, "ci_low": lo, "ci_high": hi}
+        runs = [r for r in valid if r["outcome"] != DIVERGED]
+        entry["quantile_runs"], entry["quantile_diverged_left_out"] = len(runs), n - len(runs)
         for name, key in (("peak_force_N", "peak_contact_force_N"), ("episodes", "contact_episodes")):
-            values = np.array([r[key] for r in members], dtype=float)
-            q = np.percentile(values, QUANTILES) if n else [None] * len(QUANTILES)
+            values = np.array([r[key] for r in runs], dtype=float)
+            q = np.percentile(values, QUANTILES) if runs else [None] * len(QUANTILES)
             entry[name] = {f"p{p}": (float(v) if v is not None else None) for p, v in zip(QUANTILES, q)}
         out.append(entry)
     return out
