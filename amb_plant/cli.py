@@ -11,7 +11,7 @@ from .analysis import add_parser as add_analyze_parser
 from .bag.reindex import add_parser as add_bag_parser
 from .bag import BagError
 from .cli_options import add_common, config_overrides, config_path, error, warn
-from .exitcodes import CONTROLLER_LOST, FAILED, INTERRUPTED, OK, TIMING_LOST
+from .exitcodes import COMMANDS_REJECTED, CONTROLLER_LOST, FAILED, INTERRUPTED, OK, TIMING_LOST
 from .jsonio import dumps
 from .params import SCHEMA, Config, ParameterError
 from .study import StudyError
@@ -143,16 +143,18 @@ def cmd_experiment(args) -> int:
         print(dumps(summary))
     else:
         _print_table({k: v for k, v in summary.items() if not isinstance(v, (list, dict))})
-    code, why = experiment_exit(summary, args.tolerate_controller_loss, args.tolerate_timing)
+    code, why = experiment_exit(summary, args.tolerate_controller_loss, args.tolerate_timing,
+                                args.tolerate_rejected_commands)
     if why:
         (warn if code == OK else error)(why)
     return code
 
 
-def experiment_exit(summary: dict, tolerate_controller_loss: bool, tolerate_timing: bool = False) -> tuple[int, str]:
+def experiment_exit(summary: dict, tolerate_controller_loss: bool, tolerate_timing: bool = False,
+                    tolerate_rejected: bool = False) -> tuple[int, str]:
     """Exit code of an experiment from its summary, and the one line saying why when it is not plain: a failed
-    run, interference, a controller loss, a realtime timing verdict "lost", in that order; the last two unless
-    tolerated (then exit 0 with the line as a warning)."""
+    run, interference, a controller loss, a realtime timing verdict "lost", too many commands rejected (not the
+    designed loop), in that order; the last three unless tolerated (then exit 0 with the line as a warning)."""
     end = summary.get("end", "")
     if end == "interrupted":
         return INTERRUPTED, ""
@@ -180,6 +182,12 @@ def experiment_exit(summary: dict, tolerate_controller_loss: bool, tolerate_timi
         note = f"realtime timing lost ({len(summary['timing_reasons'])} limit(s) passed: the warnings above)"
         if not tolerate_timing:
             return TIMING_LOST, note + " (--tolerate-timing accepts such a run)"
+        tolerated.append(note + " (tolerated)")
+    if summary.get("designed_loop") is False:
+        note = (f"not the designed loop: {summary['rejected_commands']} of {summary['commands']} commands rejected "
+                "(the warning above)")
+        if not tolerate_rejected:
+            return COMMANDS_REJECTED, note + " (--tolerate-rejected-commands accepts such a run)"
         tolerated.append(note + " (tolerated)")
     return OK, "; ".join(tolerated)
 
@@ -228,6 +236,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="a controller that dies or stops answering is reported, and the run goes on (exit 0)")
     p.add_argument("--tolerate-timing", action="store_true",
                    help="realtime: a run whose timing was lost is reported (warnings), and exits 0 instead of 5")
+    p.add_argument("--tolerate-rejected-commands", action="store_true",
+                   help="a run with more commands rejected than the plant's rejected_share_max (default 1 %%) is "
+                        "reported (a warning), and exits 0 instead of 6")
     p.set_defaults(func=cmd_experiment)
     add_analyze_parser(sub)
     add_bag_parser(sub)

@@ -22,6 +22,19 @@ hold); the controller is lost once no valid command came for ``timeout`` s of wa
 Each loss is kept as (first tick, tick it ended or None, ticks without an answer): ``losses``.
 ``answered``: samples whose answer was applied (lockstep: taken; realtime: held at some tick), so
 ``answered_share`` in the report is answered / samples published.
+
+Rejections: ``why_rejected`` says in one line why a command is rejected (NaN, with its likely cause;
+infinite; a stamp of no published sample), and the first one of a run is kept (``first_rejection``). A run
+whose ``rejected_share`` (rejected / commands received) exceeds ``rejected_share_max`` (default
+REJECTED_SHARE_MAX = 1 %, the plant parameter of that name) is not the designed loop: the report says
+``designed_loop`` false, and ``rejection_warning`` gives its line. Why 1 %: a correct controller has no
+rejected command (it answers the samples it was sent, with finite voltages); a reset or a restart can
+bring a few answers in flight to the previous run's samples. Each rejected command holds the last valid
+one a tick longer, so at 1 % the loop's mean extra delay is 0.01 tick, about 2 of the case study's
+998 N s/m of damping (timing module: about 200 per tick of delay). A controller that publishes Python ints
+in the float64 fields, with rclpy as pinned here, sends NaN for every negative value (5e-324 for every
+positive one): the PD law of examples/external_controller.py with its voltages rounded to ints had 4 482 of
+6 000 commands rejected in the case study, whose 15 kN forward rub became a 110 kN backward whirl.
 """
 
 from __future__ import annotations
@@ -34,6 +47,7 @@ POLICIES = ("hold", "zero", "stop")
 COUNT_KEYS = ("commands", "late_commands", "missing_commands", "rejected_commands", "clamped_commands",
               "duplicate_commands")
 _KEEP = 4096  # answered samples remembered, to tell a duplicate from a late answer
+REJECTED_SHARE_MAX = 0.01   # rejected share of the commands above which a run is not the designed loop (module doc)
 
 
 @dataclass
@@ -68,6 +82,7 @@ class CommandProtocol:
     resync: bool = False
     answered: int = 0
     valid: int = 0                           # commands accepted or clamped
+    first_rejection: str = ""                # the first rejected command of the run and why (why_rejected)
     _applied: int = -1                       # realtime: the sample whose answer was last applied
 
     def __post_init__(self) -> None:
@@ -89,6 +104,8 @@ class CommandProtocol:
         self.counts["commands"] += 1
         if not (math.isfinite(vx) and math.isfinite(vy)) or k > self.newest_published or k < 0:
             self.counts["rejected_commands"] += 1
+            if not self.first_rejection:
+                self.first_rejection = f"the command for tick {k}: {self.why_rejected(k, vx, vy)}"
             if self.lockstep and k == self.consumed + 1 and k <= self.newest_published and k not in self._answers:
                 self._answers[k] = self.last_valid
                 self._answered.add(k)
@@ -119,6 +136,18 @@ class CommandProtocol:
         self.last_valid = (vx, vy)
         self.valid += 1
         return verdict
+
+    def why_rejected(self, k: int, vx: float, vy: float) -> str:
+        """Why a command stamped k with voltages vx, vy [V] is rejected, in one line (module doc)."""
+        for name, v in (("v_cx", vx), ("v_cy", vy)):
+            if math.isnan(v):
+                return (f"{name} is NaN (a float64 field set from a Python int arrives as NaN when negative, "
+                        "5e-324 when positive, with rclpy as pinned here: publish floats)")
+            if not math.isfinite(v):
+                return f"{name} = {v!r} V is not finite"
+        if k < 0:
+            return f"its stamp is of tick {k}, before the run's first"
+        return f"its stamp is of tick {k}, a sample not published yet (the newest out: {self.newest_published})"
 
     def _remember(self, k: int) -> None:
         self._answered.add(k)
@@ -181,12 +210,28 @@ class CommandProtocol:
         """Realtime: age in ticks of the command held at tick k (None if none yet)."""
         return None if self.latest is None else k - self.latest[0]
 
-    def report(self, rate_hz: float) -> dict:
+    def report(self, rate_hz: float, rejected_share_max: float = REJECTED_SHARE_MAX) -> dict:
         """Counts and controller losses for the summary: ``controller_lost`` (any loss in the run),
-        ``controller_lost_ticks`` and ``controller_losses`` (start_s, end_s or None, ticks), and
-        ``answered_share`` (None before the first sample)."""
-        published = self.newest_published + 1
+        ``controller_lost_ticks`` and ``controller_losses`` (start_s, end_s or None, ticks),
+        ``answered_share`` (None before the first sample), ``rejected_share`` (None before the first
+        command), ``rejected_share_max``, ``designed_loop`` (the rejected share is within it) and
+        ``first_rejection`` (None without any)."""
+        published, received = self.newest_published + 1, self.counts["commands"]
+        share = self.counts["rejected_commands"] / received if received else None
         return {**self.counts, "answered_share": self.answered / published if published else None,
                 "controller_lost": bool(self.losses),
                 "controller_lost_ticks": sum(loss.ticks for loss in self.losses),
-                "controller_losses": [loss.as_dict(rate_hz) for loss in self.losses]}
+                "controller_losses": [loss.as_dict(rate_hz) for loss in self.losses],
+                "rejected_share": share, "rejected_share_max": rejected_share_max,
+                "designed_loop": share is None or share <= rejected_share_max,
+                "first_rejection": self.first_rejection or None}
+
+
+def rejection_warning(report: dict) -> str | None:
+    """The line saying that a run (a CommandProtocol.report, or a summary holding one) is not the designed
+    loop, None when it is."""
+    if report["designed_loop"]:
+        return None
+    return (f"not the designed loop: {report['rejected_commands']} of {report['commands']} commands rejected "
+            f"({100 * report['rejected_share']:.3g} %, above rejected_share_max = "
+            f"{100 * report['rejected_share_max']:g} %); the first: {report['first_rejection']}")

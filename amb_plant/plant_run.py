@@ -14,7 +14,7 @@ import math
 import numpy as np
 
 from . import layout as L
-from .commands import CommandProtocol
+from .commands import REJECTED_SHARE_MAX, CommandProtocol, rejection_warning
 from .events import episodes_as_dicts
 from .params import Config
 from .plant import Plant, shock_text
@@ -157,8 +157,9 @@ class PlantRun:
             "tick": p.tick,
         }
 
-    def summary(self, limits: Thresholds | None = None) -> dict:
-        """``amb sim``'s summary of the run so far, the tick rate, the command protocol's report, and in
+    def summary(self, limits: Thresholds | None = None, rejected_share_max: float = REJECTED_SHARE_MAX) -> dict:
+        """``amb sim``'s summary of the run so far, the tick rate, the command protocol's report (with a warning
+        when the rejected share of the commands exceeds ``rejected_share_max``: not the designed loop), and in
         realtime the tick timing and its verdict against ``limits`` (``timing_verdict``; default Thresholds())."""
         out: dict = {"mode": self.mode, "end": self.end_reason or "running"}
         p = self.plant
@@ -169,7 +170,9 @@ class PlantRun:
         out["ticks_per_s"] = p.tick / self.wall if self.wall > 0 else 0.0
         out["shocks"] = self.shocks
         if self.mode != "internal":
-            out.update(self.protocol.report(self.rate))
+            out.update(self.protocol.report(self.rate, rejected_share_max))
+            if not out["designed_loop"]:
+                out.setdefault("warnings", []).append(rejection_warning(out))
         if self.timing is not None:
             out.update(self.timing.summary())
             out["timing"], out["timing_reasons"], lines = self.timing_verdict(out, limits or Thresholds())

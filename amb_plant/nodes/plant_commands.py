@@ -37,8 +37,7 @@ class CommandIntake:
         if verdict in ("rejected", "duplicate"):
             n = run.protocol.counts[f"{verdict}_commands"]
             if n in WARN_AT:
-                why = ("non-finite, or a sample not yet published (newest out: "
-                       f"{run.protocol.newest_published}); holding the last valid one" if verdict == "rejected" else
-                       "a second answer to a sample already answered: is another controller publishing on "
+                why = (f"{run.protocol.why_rejected(k, vx, vy)}; holding the last valid one" if verdict == "rejected"
+                       else "a second answer to a sample already answered: is another controller publishing on "
                        f"{node.port.sub_command.topic_name}? The first answer stands")
                 node.get_logger().warning(f"{verdict} command #{n} for tick {k} ({vx!r}, {vy!r}): {why}")

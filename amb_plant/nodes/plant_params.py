@@ -3,7 +3,7 @@ README table and `amb experiment` read them from here."""
 
 from __future__ import annotations
 
-from ..commands import POLICIES
+from ..commands import POLICIES, REJECTED_SHARE_MAX
 from ..runners import MODES
 from ..timing import Thresholds
 from .parameters import NodeParam
@@ -35,6 +35,9 @@ OWN = (
     NodeParam("exit_at_end", False, "", "exit after sim.duration instead of staying up, finished"),
     NodeParam("summary_path", "", "", "write the run's JSON summary here at the end (empty = do not)"),
     NodeParam("diagnostics_period", 1.0, "s", "wall time between /diagnostics messages", lo=0.01, hi=3600.0),
+    NodeParam("rejected_share_max", REJECTED_SHARE_MAX, "", "lockstep and realtime: above this share of the "
+              "commands rejected the run is not the designed loop (summary designed_loop false, a warning; "
+              "amb experiment exits 6)", lo=0.0, hi=1.0),
     NodeParam("late_share_warn", Thresholds.late_share, "", "realtime: /diagnostics WARN above this share of late "
               "ticks; the run's timing is held up to it", lo=0.0, hi=1.0),
     NodeParam("command_age_warn", Thresholds.command_age_ticks, "ticks", "realtime: /diagnostics WARN above this "

@@ -11,6 +11,7 @@ import time
 import json
 
 from .. import interface as I
+from ..commands import rejection_warning
 from ..health import health
 from ..timing import RUN_KEYS, VERDICT_LEVEL, assess
 from .runtime import LEVELS, Diagnostics, write_summary
@@ -126,7 +127,7 @@ class PlantReport:
         """The run's summary (PlantRun.summary) with the controller law, service and decoding counts,
         interference, the recorder's counts and the realtime scheduling."""
         node = self.node
-        out = node.run_.summary(node.thresholds)
+        out = node.run_.summary(node.thresholds, node.params.values["rejected_share_max"])
         out["controller_law"] = node.law_name()
         out.update(node.counts)
         out.update(node.interference)
@@ -143,9 +144,11 @@ class PlantReport:
 
     def final(self, summary: dict) -> None:
         """The end of a run (PlantNode.finish, the final /diagnostics published, the bag closed): ``summary``
-        written to summary_path (if set) and logged."""
+        written to summary_path (if set) and logged (a warning when it is not the designed loop)."""
         node, run = self.node, self.node.run_
         write_summary(node, summary)
+        if summary.get("designed_loop") is False:
+            node.get_logger().warning(rejection_warning(summary))
         node.get_logger().info(f"run {run.end_reason} at tick {run.plant.tick}: "
                                + ", ".join(f"{k} {summary[k]:.6g}" for k in ("peak_contact_force_N",
                                            "steady_contact_force_N", "ticks_per_s") if k in summary))
