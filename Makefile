@@ -22,11 +22,14 @@ CASES := beta-135:beta=-135 beta135:beta=135 k_b3e8:k_b=3e8 c_b2e4:c_b=2e4
 
 demo: setup
 	mkdir -p out/bags
-	for case in $(CASES); do \
+	@for case in $(CASES); do \
+	  echo "demo: the case study with $${case#*:} over ROS 2 (lockstep), recorded to out/bags/$${case%%:*}" >&2; \
 	  $(BIN)/amb experiment --config config/case_study.yaml --set $${case#*:} --bag out/bags/$${case%%:*} --force \
 	    --json > out/experiment_$${case%%:*}.json || exit 1; \
 	done
+	@echo "demo: analysing the four bags into out/ (figures, summary.json, report.md)" >&2
 	$(BIN)/amb analyze $(foreach c,$(CASES),out/bags/$(firstword $(subst :, ,$(c)))) --out out
+	@echo "demo: beta = -180..165 deg in 15 deg steps, headless, one run each, into out/sweep/" >&2
 	$(BIN)/amb sweep --config config/case_study.yaml --out out/sweep --force
 
 test: setup

@@ -77,7 +77,7 @@ def cmd_sim(args) -> int:
     elif args.plot:
         result.plot(args.plot, title=plot_title(cfg, args))
     if args.out and result.ticks:
-        result.save(args.out)
+        result.save(args.out, progress=sys.stderr.isatty())
     if args.json:
         print(dumps({**summary, "episodes": result.episode_list()}))
     else:
@@ -129,7 +129,7 @@ def cmd_experiment(args) -> int:
     for line in said:
         warn(line)
     try:
-        summary = run_experiment(cfg, args.mode, progress=sys.stderr.isatty() and not args.json, bag=args.bag,
+        summary = run_experiment(cfg, args.mode, progress=sys.stderr.isatty(), bag=args.bag,
                                  storage=args.storage, force=args.force, controller=args.controller,
                                  no_controller=args.no_controller, namespace=args.namespace,
                                  tolerate_controller_loss=args.tolerate_controller_loss)

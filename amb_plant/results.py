@@ -116,17 +116,28 @@ class SimResult:
         save(fig, path)
         return None
 
-    def save(self, path: str | Path) -> None:
-        """Time series to ``.npz`` (columns as arrays, plus episodes) or ``.csv`` (header row ``t [s],x_r [m],...``)."""
+    def save(self, path: str | Path, progress: bool = False) -> None:
+        """Time series to ``.npz`` (columns as arrays, plus episodes) or ``.csv`` (header row ``t [s],x_r [m],...``;
+        with ``progress`` a bar of the rows written on stderr: a long run's CSV takes seconds)."""
         path = Path(path)
         if path.suffix == ".csv":
+            from tqdm import tqdm
+
             header = ",".join(f"{n} [{u}]" for n, u in zip(L.REC_COLUMNS, L.REC_UNITS, strict=True))
-            np.savetxt(path, self.rec, delimiter=",", header=header, comments="")
+            with open(path, "w") as f, tqdm(total=len(self.rec), unit="row", desc=f"writing {path.name}",
+                                            disable=not progress, leave=False) as bar:
+                f.write(header + "\n")
+                for k in range(0, len(self.rec), CSV_ROWS):
+                    np.savetxt(f, self.rec[k:k + CSV_ROWS], delimiter=",")
+                    bar.update(min(CSV_ROWS, len(self.rec) - k))
         elif path.suffix == ".npz":
             arrays: dict[str, Any] = {n: self[n] for n in L.REC_COLUMNS}
             np.savez_compressed(path, episodes=self.episodes, **arrays)
         else:
             raise ValueError(f"--out {str(path)!r}: allowed suffixes .npz, .csv")
+
+
+CSV_ROWS = 50_000    # rows per np.savetxt call in SimResult.save (the progress bar's step)
 
 
 def end_window_mask(t: np.ndarray, cfg: Config) -> np.ndarray:

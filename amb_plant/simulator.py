@@ -94,6 +94,7 @@ def simulate(cfg: Config, controller: Controller | None = None, *, progress: boo
             rows = keep.buffer(k0, min(keep.chunk, n - k0))
             loop.run(k0, rows)
             keep.commit(k0, rows, loop.done)
+            bar.set_postfix_str(f"t = {loop.done / cfg['sim.rate_hz']:.3f} s", refresh=False)
             bar.update(loop.done - k0)
     except KeyboardInterrupt:
         keep.commit(k0, rows, loop.done)

@@ -254,3 +254,50 @@ def test_output_into_a_closed_pipe_is_not_an_error():
     proc.stdout.close()                       # the reader went away, as `| head` does
     err = proc.stderr.read().decode()
     assert proc.wait(timeout=60) == 0 and "Traceback" not in err
+
+
+def _on_terminal(argv: list[str], stdout_path, env=None, timeout: float = 240) -> tuple[int, bytes]:
+    """Run amb with stderr on a terminal 120 columns wide (tqdm draws nothing 0 wide); (exit code, terminal)."""
+    leader, follower = pty.openpty()
+    fcntl.ioctl(follower, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 120, 0, 0))
+    with open(stdout_path, "w") as stdout:
+        proc = subprocess.Popen([sys.executable, "-m", "amb_plant.cli", *argv], stdout=stdout, stderr=follower,
+                                env=env)
+    os.close(follower)
+    terminal = b""
+    try:
+        end = time.monotonic() + timeout
+        while proc.poll() is None and time.monotonic() < end:
+            terminal += _read_some(leader)
+        terminal += _read_some(leader)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        proc.wait()
+        os.close(leader)
+    return proc.returncode, terminal
+
+
+def test_sim_shows_progress_on_a_terminal_even_with_json_and_the_csv_keeps_every_row(tmp_path):
+    """The bar counts ticks with the simulated time; writing the CSV has its own bar; --json still goes to
+    stdout alone; the CSV holds the record, row for row, at full precision (np.savetxt's %.18e)."""
+    csv = tmp_path / "s.csv"
+    code, terminal = _on_terminal(["sim", "--json", "--duration", "6", "--set", "controller.harmonic=true", "--out",
+                                   str(csv)], tmp_path / "out.json")      # interpreted law: about a second
+    assert code == 0, terminal.decode(errors="replace")
+    assert re.search(rb"sim: +\d+%.*tick/s, t = \d\.\d{3} s", terminal), terminal.decode(errors="replace")
+    assert b"writing s.csv" in terminal
+    assert strict_json((tmp_path / "out.json").read_text())["ticks"] == 60000
+    rows = np.loadtxt(csv, delimiter=",", skiprows=1)
+    assert rows.shape == (60000, len(csv.read_text().splitlines()[0].split(",")))
+    np.testing.assert_allclose(rows[:, 0], np.arange(60000) / 1e4, rtol=0, atol=1e-12)
+
+
+def test_experiment_shows_progress_on_a_terminal_with_json(tmp_path, domain):
+    from rostest import ros_env
+
+    code, terminal = _on_terminal(["experiment", "--json", "--duration", "0.3"], tmp_path / "out.json",
+                                  env=ros_env(domain))
+    assert code == 0, terminal.decode(errors="replace")
+    assert re.search(rb"experiment: +\d+%.*s logical \[.*<.*ticks/s\]", terminal), terminal.decode(errors="replace")
+    assert strict_json((tmp_path / "out.json").read_text())["ticks"] == 3000

@@ -18,7 +18,7 @@ def cmd_analyze(args) -> int:
     try:
         fallback = Config.load(config_path(args))
         result = analyze(args.bags, args.out, cfg=fallback, topics=args.topics or None,
-                         progress=sys.stderr.isatty() and not args.json, overrides=args.set or ())
+                         progress=sys.stderr.isatty(), overrides=args.set or ())
     except (BagError, ParameterError) as exc:
         error(exc)
         return 2

@@ -235,7 +235,7 @@ def _follow(procs: dict, cfg: Config, progress: bool, status_name: str, tolerate
         from tqdm import tqdm
 
         bar = tqdm(total=round(cfg["sim.duration"], 6), unit="s", desc="experiment", leave=False,
-                   bar_format="{l_bar}{bar}| {n:.3f}/{total:.3f} s logical [{elapsed}]")
+                   bar_format="{l_bar}{bar}| {n:.3f}/{total:.3f} s logical [{elapsed}<{remaining}{postfix}]")
         watcher = _DiagnosticsWatcher(status_name)
     noted = False
     try:
@@ -251,6 +251,8 @@ def _follow(procs: dict, cfg: Config, progress: bool, status_name: str, tolerate
                 continue
             t = watcher.sim_time(POLL)
             if t is not None:
+                rate = bar.format_dict["rate"] or (bar.n / max(bar.format_dict["elapsed"], 1e-9))
+                bar.set_postfix_str(f"{rate * cfg['sim.rate_hz']:.0f} ticks/s", refresh=False)
                 bar.update(max(0.0, t - bar.n))
     finally:
         if watcher is not None:
