@@ -46,8 +46,8 @@ def figure_suffixes() -> tuple[str, ...]:
 
 
 def plot_title(cfg: Config, args) -> str:
-    """The headless figure's title: incidence, speed and every --set override."""
-    return ", ".join([f"beta = {cfg['beta']:g} deg, V = {cfg['V']:g} m/s", *(args.set or [])])
+    """The headless figure's title: every --set override (the figure adds the case: plots.case_text)."""
+    return "amb sim" + (": " + ", ".join(args.set) if args.set else "")
 
 
 def _print_table(d: dict) -> None:
@@ -97,7 +97,9 @@ def cmd_flash(args) -> int:
     if args.plot:
         from .plots import flash_figure, save
 
-        save(flash_figure([(res.f_c, res.s_over_a, res.temperature_rise_K)]), args.plot)
+        speed = cfg["R_r"] * (cfg["flash.omega_c"] or abs(cfg["Omega"]))
+        save(flash_figure([(res.f_c, res.s_over_a, res.temperature_rise_K)],
+                          conditions=f"mu = {cfg['mu']:g}, slip {speed:.3g} m/s"), args.plot)
     if args.json:
         print(dumps(res.as_dict()))
     else:

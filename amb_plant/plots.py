@@ -30,6 +30,15 @@ def save(fig: Figure, path) -> None:
     fig.savefig(path, dpi=DPI)
 
 
+def case_text(cfg) -> str:
+    """The case in one line, with units: V, beta, mu, the mount's k_b and c_b (figure titles)."""
+    def short(v: float) -> str:
+        return f"{v:.3g}".replace("e+0", "e").replace("e+", "e").replace("e-0", "e-")
+
+    return (f"V = {cfg['V']:g} m/s, beta = {cfg['beta']:+g} deg, mu = {cfg['mu']:g}, k_b = {short(cfg['k_b'])} N/m, "
+            f"c_b = {short(cfg['c_b'])} N s/m")
+
+
 def orbit_limit(x, y, c_m: float) -> float:
     """Half-width [m] of the orbit axes: 1.1 times the larger of c_m and the largest finite displacement
     hypot(x, y) [m] (the same in the fixed and the rotating frame)."""
@@ -73,8 +82,9 @@ def touchdown_figure(t, x, y, f_c, *, omega: float, phi: float, eccentricity: fl
     ax_b.annotate("", xy=(eccentricity * MM * math.cos(phi), eccentricity * MM * math.sin(phi)), xytext=(0, 0),
                   arrowprops=dict(arrowstyle="->", color="k", lw=2))
     ax_b.annotate("", xy=(sv.u * MM, sv.v * MM), xytext=(0, 0), arrowprops=dict(arrowstyle="->", color="C3", lw=2))
-    ax_b.plot([], [], "k-", lw=2, label="unbalance")
-    ax_b.plot([], [], "-", color="C3", lw=2, label=f"response, lag {sv.phase_lag_deg:.0f} deg")
+    ax_b.plot([], [], "k-", lw=2, label=f"unbalance, e = {eccentricity * MM:.3g} mm (to scale)")
+    ax_b.plot([], [], "-", color="C3", lw=2,
+              label=f"response, {math.hypot(sv.u, sv.v) * MM:.3g} mm, lag {sv.phase_lag_deg:.0f} deg")
     ax_b.set(xlabel="u_r [mm]", ylabel="v_r [mm]", title="(b) rotating frame")
     ax_b.legend(loc="lower left", fontsize=7)
     ax_c.plot(t, f_c / 1e3, lw=0.7)
@@ -89,44 +99,71 @@ def touchdown_figure(t, x, y, f_c, *, omega: float, phi: float, eccentricity: fl
     return fig
 
 
-def flash_figure(profiles, title: str = "Surface temperature rise around the contact zone", labels=None) -> Figure:
+SAME_CURVE = 0.01   # flash profiles whose rises differ by less than this share of the peak are drawn as one
+
+
+def flash_figure(profiles, title: str = "Surface temperature rise around the contact zone", labels=None,
+                 conditions: str = "") -> Figure:
     """Figure 5: temperature rise [K] over s/a for several (f_c [N], s_over_a, rise [K]) profiles; legend
-    entries "f_c = ... kN", after ``labels`` (e.g. the bag each force comes from) when given. Profiles
-    whose forces agree to 4 significant figures (the legend's precision) are one curve, its legend entry
-    naming all their labels; the others differ in line style and width, so that near-equal forces
-    (15.28 and 15.23 kN) stay visible."""
-    curves: dict[str, tuple] = {}
+    entries "f_c = ... kN", after ``labels`` (e.g. the bag each force comes from) when given. Profiles that
+    would lie on top of one another (within SAME_CURVE of the peak everywhere: 15.28 and 15.23 kN) are one
+    curve whose legend entry names them all, so that no entry names a line no one can see.
+    ``conditions`` (e.g. "mu = 0.1, slip 44.5 m/s") is added to the title. The contact is entered at
+    s/a = -1 (leading edge) and left at +1 (trailing edge), both marked."""
+    curves: list[tuple] = []      # (s_over_a, rise, forces [kN], names)
     for i, (f_c, s_over_a, rise) in enumerate(profiles):
-        key = f"{f_c / 1e3:.4g}"
-        if key not in curves:
-            curves[key] = (s_over_a, rise, [])
+        rise = np.asarray(rise)
+        for c in curves:
+            if len(c[1]) == len(rise) and np.max(np.abs(c[1] - rise)) < SAME_CURVE * max(np.max(rise), 1e-300):
+                break
+        else:
+            c = (s_over_a, rise, [], [])
+            curves.append(c)
+        if f"{f_c / 1e3:.4g}" not in c[2]:
+            c[2].append(f"{f_c / 1e3:.4g}")
         if labels:
-            curves[key][2].append(str(labels[i]))
+            c[3].append(str(labels[i]))
     fig, ax = subplots(figsize=(7, 4.5))
-    for i, (key, (s_over_a, rise, names)) in enumerate(curves.items()):
+    for i, (s_over_a, rise, forces, names) in enumerate(curves):
         prefix = f"{', '.join(names)}: " if names else ""
         ax.plot(s_over_a, rise, ls=LINESTYLES[i % len(LINESTYLES)], lw=max(1.0, 2.8 - 0.6 * i),
-                label=f"{prefix}f_c = {key} kN")
-    ax.set(xlabel="s/a", ylabel="temperature rise [K]", title=title, xlim=(-1, 1))
+                label=f"{prefix}f_c = {', '.join(forces)} kN")
+    for edge, text, align in ((-1.0, "leading edge", "left"), (1.0, "trailing edge", "right")):
+        ax.axvline(edge, color="k", lw=0.8)
+        ax.annotate(text, xy=(edge, 0.02), xycoords=("data", "axes fraction"), ha=align, fontsize=8,
+                    xytext=(4 if align == "left" else -4, 0), textcoords="offset points")
+    ax.set(xlabel="s/a (position in the contact zone over its half-width a)", ylabel="temperature rise [K]",
+           title=f"{title}\n{conditions}" if conditions else title, xlim=(-1.05, 1.05))
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
     return fig
 
 
-def contact_overlay_figure(series, title: str = "Contact force") -> Figure:
-    """Figure 4 style: contact force [kN] against time [s], one panel per run (stacked, a shared time
-    axis, each panel its own force scale, as the paper's separate panels), ``series`` of (label, t [s],
-    f_c [N]). 10 in wide, 1.7 in per panel and at least 4.5 in high."""
+def contact_overlay_figure(series, title: str = "Contact force", zoom: float = 0.1) -> Figure:
+    """Figure 4 style: contact force [kN] against time, one row per run (each its own force scale, as the
+    paper's separate panels), ``series`` of (label, t [s], f_c [N]): the whole run on the left, its first
+    ``zoom`` share [-] on the right in ms (the bounces, which crowd the start of the whole axis). 13 in wide,
+    1.7 in per row and at least 4.5 in high."""
     n = max(1, len(series))
-    fig, axes = subplots(n, 1, figsize=(10, max(4.5, 1.1 + 1.7 * n)), sharex=True, squeeze=False)
-    axes = axes[:, 0]
-    for ax, (label, t, f_c) in zip(axes, series):
-        ax.plot(np.asarray(t), np.asarray(f_c) / 1e3, lw=0.7)
+    fig, axes = subplots(n, 2, figsize=(13, max(4.5, 1.1 + 1.7 * n)), squeeze=False,
+                         gridspec_kw={"width_ratios": [1.6, 1]})
+    end = max((float(np.asarray(t)[-1]) for _, t, _ in series if len(t)), default=1.0)
+    for (ax, ax_z), (label, t, f_c) in zip(axes, series):
+        t, f_kn = np.asarray(t), np.asarray(f_c) / 1e3
+        early = t <= zoom * end
+        ax.plot(t, f_kn, lw=0.7)
+        ax_z.plot(t[early] * 1e3, f_kn[early], lw=0.8)
         ax.set_ylabel("f_c [kN]")
         ax.set_title(label, fontsize=9, loc="left")
-        ax.grid(alpha=0.3)
-    axes[-1].set_xlabel("t [s]")
+        ax_z.set_title(f"the first {zoom * end * 1e3:.0f} ms", fontsize=9, loc="left")
+        ax_z.set_ylim(ax.get_ylim())
+        ax.set_xlim(0, end)
+        ax_z.set_xlim(0, zoom * end * 1e3)
+        for a in (ax, ax_z):
+            a.grid(alpha=0.3)
+    axes[-1, 0].set_xlabel("t [s]")
+    axes[-1, 1].set_xlabel("t [ms]")
     fig.suptitle(title)
     fig.tight_layout()
     return fig
@@ -134,8 +171,17 @@ def contact_overlay_figure(series, title: str = "Contact force") -> Figure:
 
 def race_figure(runs, rolling: float, title: str = "Rolling-element bearing: inner race and contact force") -> Figure:
     """Race speed against the rolling speed Omega R_r / R_b [rad/s], and the contact force, of runs
-    (label, t [s], race speed [rad/s], f_c [N]); a dashed line at 90 % of the rolling speed."""
+    (label, t [s], race speed [rad/s], f_c [N]); a dashed line at 90 % of the rolling speed. The time axis
+    spans the spin-up: twice the latest time a run first reaches 99 % of the rolling speed (the whole run
+    if one never does; the title says what is shown)."""
     fig, (ax_w, ax_f) = subplots(2, 1, figsize=(8.0, 5.6), sharex=True)
+    span = 0.0
+    for _, t, omega_i, _ in runs:
+        t, w = np.asarray(t), np.abs(np.asarray(omega_i))
+        reached = np.nonzero(w >= 0.99 * abs(rolling))[0]
+        span = max(span, 2.0 * t[reached[0]] if len(reached) else t[-1]) if len(t) else span
+    end = max((float(np.asarray(t)[-1]) for _, t, _, _ in runs if len(t)), default=0.0)
+    span = min(span, end) or end
     for i, (label, t, omega_i, f_c) in enumerate(runs):
         style = LINESTYLES[i % len(LINESTYLES)]
         ax_w.plot(np.asarray(t) * 1e3, omega_i, style, lw=1.2, label=label)
@@ -146,6 +192,9 @@ def race_figure(runs, rolling: float, title: str = "Rolling-element bearing: inn
     ax_w.legend(fontsize=8, loc="lower right")
     ax_f.set_ylabel("contact force [kN]")
     ax_f.set_xlabel("time [ms]")
-    ax_w.set_title(title)
+    if span:
+        ax_f.set_xlim(0.0, span * 1e3)
+    shown = f"\\nthe first {span * 1e3:.0f} of {end * 1e3:.0f} ms: the spin-up" if span < end else ""
+    ax_w.set_title(title + shown)
     fig.tight_layout()
     return fig

@@ -104,12 +104,13 @@ class SimResult:
     def plot(self, path: str | Path | None = None, title: str = ""):
         """Figure 2/3 panels; saved to ``path`` (PNG) if given, else returned. A decimated record draws
         each row's largest force (f_peak) so that no peak is lost."""
-        from .plots import save, touchdown_figure
+        from .plots import case_text, save, touchdown_figure
 
         c = self.cfg
         force = self["f_c"] if self.decimation == 1 else self["f_peak"]
         fig = touchdown_figure(self["t"], self["x_r"], self["y_r"], force, omega=c["Omega"], phi=c["phi"],
-                               eccentricity=c["e"], c_r=c["c_r"], c_m=c["c_m"], window=c["sim.window"], title=title,
+                               eccentricity=c["e"], c_r=c["c_r"], c_m=c["c_m"], window=c["sim.window"],
+                               title=f"{title}\n{case_text(c)}" if title else case_text(c),
                                stator_time=self.stator_contact_time())
         if path is None:
             return fig

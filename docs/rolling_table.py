@@ -36,8 +36,7 @@ def main() -> None:
                 speeds.append(s["race_speed_end_rad_s"])
                 rolling = rolling_speed(cfg)
     print(f"race end speed {min(speeds):.1f}-{max(speeds):.1f} rad/s (rolling speed {rolling:.1f})")
-    save(race_figure([(lab, t[t <= 0.05], w[t <= 0.05], f[t <= 0.05]) for lab, t, w, f in races], rolling),
-         "docs/img/rolling_race.png")
+    save(race_figure(races, rolling), "docs/img/rolling_race.png")
 
 
 if __name__ == "__main__":

@@ -141,7 +141,18 @@ def test_plot_title_names_the_overrides(monkeypatch, tmp_path):
     monkeypatch.setattr(SimResult, "plot", lambda self, path, title="": titles.append(title))
     assert cli.main(["sim", "--duration", "0.01", "--set", "sim.window=0.01", "--set", "k_b=3e8",
                      "--plot", str(tmp_path / "f.png")]) == 0
-    assert titles and "k_b=3e8" in titles[0] and "sim.window=0.01" in titles[0] and "beta = 135 deg" in titles[0]
+    assert titles and "k_b=3e8" in titles[0] and "sim.window=0.01" in titles[0]
+
+
+def test_the_figure_title_states_the_case_with_units():
+    from amb_plant import Config, simulate
+
+    fig = simulate(Config.load("config/case_study.yaml", ["sim.duration=0.01", "sim.window=0.01"])).plot()
+    title = fig._suptitle.get_text()
+    for part in ("V = 0.2 m/s", "beta = +135 deg", "mu = 0.1", "k_b = 2e8 N/m", "c_b = 1e4 N s/m"):
+        assert part in title
+    legend = [t.get_text() for t in fig.axes[1].get_legend().get_texts()]
+    assert "unbalance, e = 0.2 mm (to scale)" in legend
 
 
 @pytest.mark.parametrize("argv", [["plant", "--ros-args", "-p", "mode:=realtime"],

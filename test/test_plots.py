@@ -6,6 +6,7 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 
 from amb_plant.plots import contact_overlay_figure, flash_figure, touchdown_figure
 
@@ -45,26 +46,29 @@ def test_figure4_has_a_panel_and_a_force_scale_per_run():
     series = [("beta = 135", t, bounce), ("k_b = 3e8", t, np.minimum(204e3, 4e6 * t)),
               ("c_b = 2e4", t, 0.9 * bounce), ("beta = -135", t, 0.95 * bounce)]
     fig = contact_overlay_figure(series)
-    assert len(fig.axes) == 4
-    for ax, (label, _, f) in zip(fig.axes, series):
+    assert len(fig.axes) == 8                                          # the whole run, and its first 10 %
+    whole, zoomed = fig.axes[0::2], fig.axes[1::2]
+    for ax, z, (label, _, f) in zip(whole, zoomed, series):
         lo, hi = ax.get_ylim()
         assert ax.get_title(loc="left") == label
         assert lo <= 0 and f.max() / 1e3 <= hi < 1.5 * f.max() / 1e3  # its own scale: 40 kN not squashed by 204
-        assert ax.get_xlim() == fig.axes[0].get_xlim()                # one time axis
+        assert ax.get_xlim() == (0.0, t[-1])                           # one time axis
+        assert z.get_xlim() == pytest.approx((0.0, 0.1 * t[-1] * 1e3)) and z.get_ylim() == ax.get_ylim()
 
 
-def test_figure5_merges_equal_forces_and_names_every_bag():
+def test_figure5_draws_curves_that_would_coincide_once_and_names_every_bag():
     s = np.linspace(-1, 1, 50)
     profiles = [(15277.13, s, 180 * (s + 1)), (203745.0, s, 1300 * (s + 1)), (15277.15, s, 180 * (s + 1)),
                 (15226.7, s, 179 * (s + 1))]
-    fig = flash_figure(profiles, labels=["beta135", "kb3e8", "beta-135", "c_b2e4"])
+    fig = flash_figure(profiles, labels=["beta135", "kb3e8", "beta-135", "c_b2e4"], conditions="mu = 0.1")
     (ax,) = fig.axes
     labels = [t.get_text() for t in ax.get_legend().get_texts()]
-    assert labels == ["beta135, beta-135: f_c = 15.28 kN", "kb3e8: f_c = 203.7 kN", "c_b2e4: f_c = 15.23 kN"]
-    lines = ax.get_lines()
-    assert len(lines) == 3
-    styles = {(ln.get_linestyle(), ln.get_linewidth()) for ln in lines}
-    assert len(styles) == 3  # 15.28 and 15.23 kN lie on top of each other: told apart by style
+    # 179 against 180 (s + 1): 0.6 % of the peak apart, a line under a line: one curve, one entry for all three
+    assert labels == ["beta135, beta-135, c_b2e4: f_c = 15.28, 15.23 kN", "kb3e8: f_c = 203.7 kN"]
+    curves = [ln for ln in ax.get_lines() if len(ln.get_xdata()) == len(s)]
+    assert len(curves) == 2 and len({(ln.get_linestyle(), ln.get_linewidth()) for ln in curves}) == 2
+    assert "mu = 0.1" in ax.get_title()
+    assert {t.get_text() for t in ax.texts} == {"leading edge", "trailing edge"}
 
 
 def test_race_figure_draws_each_run_against_the_rolling_speed():
@@ -77,3 +81,14 @@ def test_race_figure_draws_each_run_against_the_rolling_speed():
     speed, force = fig.axes
     assert [line.get_label() for line in speed.lines[:2]] == ["a", "b"] and len(force.lines) == 2
     assert speed.lines[2].get_ydata()[0] == 988.9 and speed.lines[3].get_ydata()[0] == 0.9 * 988.9
+
+
+def test_race_figure_spans_the_spin_up_not_the_whole_run():
+    """Spin-up within 5 ms of a 600 ms run: the axis shows twice the time to 99 % of the rolling speed."""
+    from amb_plant.plots import race_figure
+
+    t = np.arange(6001) * 1e-4
+    omega = np.minimum(988.9, 988.9 * t / 5e-3)            # 99 % at 4.95 ms
+    fig = race_figure([("a", t, omega, 0 * t)], rolling=988.9)
+    assert fig.axes[1].get_xlim() == pytest.approx((0.0, 2 * 4.95 * 1.0), abs=0.11)   # [ms]
+    assert "the first 10 of 600 ms" in fig.axes[0].get_title()

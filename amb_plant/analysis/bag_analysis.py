@@ -110,12 +110,12 @@ class BagAnalysis:
 
     def plot(self, path: str | Path | None = None, title: str = ""):
         """Figure 2/3 panels from the trace; saved to ``path`` (PNG) if given, else returned."""
-        from ..plots import save, touchdown_figure
+        from ..plots import case_text, save, touchdown_figure
 
         c = self.cfg
         t, x, y, f = self.trace()
         fig = touchdown_figure(t, x, y, f, omega=c["Omega"], phi=c["phi"], eccentricity=c["e"], c_r=c["c_r"],
-                               c_m=c["c_m"], window=c["sim.window"], title=title or self.name,
+                               c_m=c["c_m"], window=c["sim.window"], title=f"{title or self.name}\n{case_text(c)}",
                                stator_time=self._summary["stator_contact_time_s"])
         if path is None:
             return fig

@@ -84,7 +84,7 @@ def analyze(paths: Iterable[str | Path], out_dir: str | Path, cfg: Config | None
         rolling = rolling_speed(next(a.cfg for a in analyses if a.cfg["bearing.model"] == "rolling"))
         save(race_figure(races, rolling), out / "fig_race.png")
         figures["race"] = "fig_race.png"
-    profiles, flash, which = [], {}, []
+    profiles, flash, which, conditions = [], {}, [], []
     for a, name in zip(analyses, names):
         s = a.summary()
         f_ss = s["steady_contact_force_N"]
@@ -98,11 +98,14 @@ def analyze(paths: Iterable[str | Path], out_dir: str | Path, cfg: Config | None
                     continue
                 omega_c = slip / a.cfg["R_r"]
             res = flash_temperature(a.cfg, f_c=f_ss, omega_c=omega_c)
+            speed = a.cfg["R_r"] * (omega_c or a.cfg["flash.omega_c"] or abs(a.cfg["Omega"]))
+            conditions.append(f"mu = {a.cfg['mu']:g}, slip {speed:.3g} m/s")
             profiles.append((res.f_c, res.s_over_a, res.temperature_rise_K))
             which.append(name)
             flash[name] = {"f_c_N": res.f_c, "max_rise_K": res.max_rise_K, "max_at_s_over_a": res.max_at_s_over_a}
     if profiles:
-        save(flash_figure(profiles, labels=which), out / "fig5_flash.png")
+        save(flash_figure(profiles, labels=which, conditions="; ".join(dict.fromkeys(conditions))),
+             out / "fig5_flash.png")
         figures["fig5"] = "fig5_flash.png"
     combined = {"bags": bags, "figures": figures, "flash": flash, "report": "report.md"}
     (out / "summary.json").write_text(json.dumps(finite(combined), indent=1))

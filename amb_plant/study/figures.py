@@ -1,8 +1,10 @@
 """A study's figures: one probability map per outcome, and the peak-force quantile maps.
 
 Two axes: maps over (first axis, second axis), colour the probability, cells hatched where the Wilson
-95 % interval is wider than stats.WIDE. One axis: the probability against it with its interval as a band.
-No axis: one bar per event with its interval. Built without pyplot (amb_plant.plots).
+95 % interval is wider than stats.WIDE, ticks at the grid's values. One axis: the probability against it
+with its interval as a band. No axis: one bar per event with its interval. A study of one deterministic
+run per cell (nothing varied, one sample) is drawn as an outcome map instead: each cell coloured by its
+outcome. The peak-force quantile panels share one colour scale. Built without pyplot (amb_plant.plots).
 """
 
 from __future__ import annotations
@@ -14,7 +16,8 @@ from typing import Any
 import numpy as np
 
 from .spec import StudySpec, label
-from .stats import EVENTS, QUANTILES, WIDE, grid_of
+from ..events import OUTCOMES
+from .stats import EVENTS, QUANTILES, STATOR, WIDE, grid_of
 
 
 def drawable(spec: StudySpec) -> bool:
@@ -38,6 +41,22 @@ def _axis_label(key: str) -> str:
 
 
 Mark = dict[str, float]  # a point to mark on every map: a value for each of the two axes (schema keys)
+TICKS = 12               # a map axis with at most this many grid values has a tick at each
+
+
+def study_title(spec: StudySpec) -> str:
+    """What the study is, in one line: its axes, samples per cell and sampler, what is varied."""
+    axes = " x ".join(label(k) for k, _ in spec.axes) or "one cell"
+    varied = f", varied: {', '.join(label(k) for k, _ in spec.vary)}" if spec.vary else ""
+    return f"touchdown study over {axes}: {spec.samples} sample{'s' * (spec.samples != 1)} per cell " \
+           f"({spec.sampler}){varied}"
+
+
+def _grid_ticks(ax, vx: Sequence[float], vy: Sequence[float] | None = None) -> None:
+    if len(vx) <= TICKS:
+        ax.set_xticks(list(vx))
+    if vy is not None and len(vy) <= TICKS:
+        ax.set_yticks(list(vy))
 
 
 def _panels(spec: StudySpec, cells: list[dict[str, Any]], values: list[tuple[str, Any, Any, str]],
@@ -71,6 +90,7 @@ def _panels(spec: StudySpec, cells: list[dict[str, Any]], values: list[tuple[str
             for m in marks:
                 ax.plot(m[kx], m[ky], "o", ms=9, mfc="none", mec="white", mew=2)
             ax.set(xlabel=_axis_label(kx), ylabel=_axis_label(ky))
+            _grid_ticks(ax, vx, vy)
         elif len(spec.axes) == 1:
             (kx, vx), = spec.axes
             ax.plot(vx, z, "o-")
@@ -92,8 +112,11 @@ def _panels(spec: StudySpec, cells: list[dict[str, Any]], values: list[tuple[str
 def probability_figure(spec: StudySpec, cells: list[dict[str, Any]], path: Path, marks: Sequence[Mark] = ()) -> None:
     """One panel per event seen in any cell: P(event), hatched / banded by its Wilson interval when inputs
     are varied."""
-    seen = [e for e in EVENTS if any(c["events"][e]["count"] for c in cells)] or [EVENTS[0]]
     sampled = bool(spec.vary)  # nothing varied: each cell is one deterministic run, no interval to show
+    if not sampled and spec.samples == 1 and spec.axes:
+        outcome_figure(spec, cells, path, marks)
+        return
+    seen = [e for e in EVENTS if any(c["events"][e]["count"] for c in cells)] or [EVENTS[0]]
     panels = []
     for e in seen:
         def p(c, e=e):
@@ -103,7 +126,10 @@ def probability_figure(spec: StudySpec, cells: list[dict[str, Any]], path: Path,
             return c["events"][e]["ci_low"], c["events"][e]["ci_high"]
 
         panels.append((f"P({e})", p, interval if sampled else None, "viridis"))
-    note = f"{spec.samples} samples per cell ({spec.sampler})"
+    note = study_title(spec)
+    unseen = [e for e in EVENTS if e not in seen]
+    if unseen:
+        note += f"\nnever seen (P = 0 in every cell): {', '.join(unseen)}"
     invalid = sum(c["invalid"] for c in cells)
     if invalid:
         note += f"; {invalid} invalid samples left out"
@@ -118,6 +144,51 @@ def peak_force_figure(spec: StudySpec, cells: list[dict[str, Any]], path: Path, 
     title says how many did)."""
     panels = [(f"peak contact force, p{q}", lambda c, q=q: None if c["peak_force_N"][f"p{q}"] is None
                else c["peak_force_N"][f"p{q}"] / 1e3, None, "magma") for q in QUANTILES]
+    top = [c["peak_force_N"][f"p{q}"] for c in cells for q in QUANTILES if c["peak_force_N"][f"p{q}"] is not None]
     diverged = sum(c["quantile_diverged_left_out"] for c in cells)
-    note = f"{diverged} diverged runs left out (their peaks are not touchdowns)" if diverged else ""
-    _panels(spec, cells, panels, path, "kN", None, note, marks)
+    note = study_title(spec) + "\none colour scale for every panel"
+    if diverged:
+        note += f"; {diverged} diverged runs left out (their peaks are not touchdowns)"
+    _panels(spec, cells, panels, path, "peak contact force [kN]", max(top) / 1e3 if top else None, note, marks)
+
+
+def outcome_figure(spec: StudySpec, cells: list[dict[str, Any]], path: Path, marks: Sequence[Mark] = ()) -> None:
+    """One deterministic run per cell: each cell coloured by its outcome (events.OUTCOMES), a dot where the
+    rotor reached the stator; one or two axes."""
+    from matplotlib.colors import ListedColormap
+    from matplotlib.patches import Patch
+
+    from ..plots import save, subplots
+
+    colours = ListedColormap([f"C{i}" for i in range(len(OUTCOMES))])
+    def index(c):
+        return next((i for i, e in enumerate(OUTCOMES) if c["events"][e]["count"]), np.nan)
+
+    z = grid_of(spec, cells, index)
+    stator = grid_of(spec, cells, lambda c: c["events"][STATOR]["count"] > 0)
+    (kx, vx) = spec.axes[0]
+    ex = _edges(vx)
+    two = len(spec.axes) == 2
+    vy = spec.axes[1][1] if two else (0.0,)
+    ey = _edges(vy)
+    fig, ax = subplots(figsize=(8.0, 4.2 if two else 2.6))
+    grid = z if two else np.asarray(z).reshape(-1, 1)
+    ax.pcolormesh(ex, ey, grid.T, cmap=colours, vmin=-0.5, vmax=len(OUTCOMES) - 0.5, shading="flat",
+                  edgecolors="white", linewidth=0.5)
+    hit = np.asarray(stator if two else np.asarray(stator).reshape(-1, 1), dtype=bool)
+    for i, j in zip(*np.nonzero(hit)):
+        ax.plot(vx[i], vy[j], "k.", ms=6)
+    for m in marks if two else ():
+        ax.plot(m[kx], m[spec.axes[1][0]], "o", ms=9, mfc="none", mec="white", mew=2)
+    shown = sorted({int(v) for v in np.asarray(z).ravel() if np.isfinite(v)})
+    handles = [Patch(color=f"C{i}", label=OUTCOMES[i]) for i in shown]
+    if hit.any():
+        handles.append(ax.plot([], [], "k.", ms=6, label="reached the stator")[0])
+    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
+    ax.set(xlabel=_axis_label(kx), ylabel=_axis_label(spec.axes[1][0]) if two else "",
+           title=f"outcome of each cell's run\n{study_title(spec)}")
+    _grid_ticks(ax, vx, vy if two else None)
+    if not two:
+        ax.set_yticks([])
+    fig.tight_layout()
+    save(fig, path)
