@@ -194,7 +194,7 @@ def race_figure(runs, rolling: float, title: str = "Rolling-element bearing: inn
     ax_f.set_xlabel("time [ms]")
     if span:
         ax_f.set_xlim(0.0, span * 1e3)
-    shown = f"\\nthe first {span * 1e3:.0f} of {end * 1e3:.0f} ms: the spin-up" if span < end else ""
+    shown = f"\nthe first {span * 1e3:.0f} of {end * 1e3:.0f} ms: the spin-up" if span < end else ""
     ax_w.set_title(title + shown)
     fig.tight_layout()
     return fig
