@@ -9,7 +9,7 @@ amb/state's race_spin is the rolling model's inner race (angle, speed; 0 for the
 k is tick k alone, or with a decimation ticks k ... before the next message (runners.window).
 amb/contact and amb/state are reliable, keep last 1000; amb/sensor and amb/command are reliable, keep last
 1000 in lockstep (nothing is lost) and keep only the newest in realtime (nodes.runtime: SENSOR_OUT,
-COMMAND_IN, SENSOR_IN, COMMAND_OUT; the README's "QoS for your controller").
+COMMAND_IN, SENSOR_IN, COMMAND_OUT; docs/ros.md's "QoS for your controller").
 """
 
 from __future__ import annotations
@@ -44,7 +44,7 @@ TYPES = {
     DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray",
 }
 
-# what each topic carries, in SI units (the nodes' --help and the README's interface table)
+# what each topic carries, in SI units (the nodes' --help and docs/ros.md's interface table)
 MEANING = {
     CLOCK: "logical time of the current sample (best effort)",
     SENSOR: "SENSOR_JOINTS; position [m, m, rad], velocity [nan, nan, rad/s]",

@@ -141,7 +141,7 @@ class PlantRun:
         return self.flash_table(f_c, slip)
 
     def contact_state(self) -> dict:
-        """What ~/contact_state reports (README)."""
+        """What ~/contact_state reports (docs/ros.md)."""
         p = self.plant
         last_end = p.last_contact_end
         window = int(round(self.cfg["sim.window"] * self.rate))

@@ -6,7 +6,7 @@ sim.substeps may be given, MAX_SUBSTEPS. The CLI, the sweep and the ROS nodes ca
 
 Cost: SUBSTEP_COST_S per RK4 substep, measured with the compiled loop for the 0.6 s case study (8
 substeps per tick, 6000 ticks, PID and record included): 26.4 ms, 0.55 us per substep, on the 2-core
-machine of the README's figures with other work running (0.36 us when it is idle).
+machine of docs/speed.md's figures with other work running (0.36 us when it is idle).
 """
 
 from __future__ import annotations

@@ -1,12 +1,12 @@
 #!/usr/bin/env python3
 """A controller of your own for the amb_plant plant node, using nothing but rclpy and standard messages.
 
-Contract (README, "Interface contract"): read sensor_msgs/JointState on amb/sensor (position = x, y [m],
+Contract (docs/ros.md, "Interface contract"): read sensor_msgs/JointState on amb/sensor (position = x, y [m],
 spin angle [rad]); answer each sample at once with geometry_msgs/Vector3Stamped on amb/command
 (vector.x, vector.y = control voltages [V]) carrying the sample's header.stamp. A repeated stamp is
 answered with the same command. This one is a PD law at the plant's 10 kHz sample rate.
 
-QoS (README, "QoS"): against a lockstep plant both topics reliable with a deep queue, so that no sample
+QoS (docs/ros.md, "QoS"): against a lockstep plant both topics reliable with a deep queue, so that no sample
 is lost; against a realtime plant (-p realtime:=true) best effort, keep last 1, so that the controller
 always answers the newest sample instead of working through a queue of stale ones.
 

@@ -42,7 +42,7 @@ def help_text(usage: Usage) -> str:
                         ("services (under the node's name)", usage.services)):
         lines += ["", f"{title}:"] + [f"  {name} ({kind}): {doc}" for name, kind, doc in rows]
     lines += ["", "ROS_DOMAIN_ID and ROS_AUTOMATIC_DISCOVERY_RANGE apply as for any ROS 2 node; DDS stays on "
-              "127.0.0.1 unless AMB_DDS_INTERFACE names an interface (README)."]
+              "127.0.0.1 unless AMB_DDS_INTERFACE names an interface (docs/ros.md)."]
     return "\n".join(lines)
 
 

@@ -95,7 +95,7 @@ class NodeParameters:
                          and n != "use_sim_time")
         if unknown:
             raise ParameterError(f"unknown parameter(s) {', '.join(unknown)} for node {node.get_name()!r}: "
-                                 "`amb params` lists the physics keys, the README the node's own")
+                                 "`amb params` lists the physics keys, `--help` the node's own")
         for name, prm in overrides.items():   # checked before declaring: one line instead of a traceback
             spec = self.own.get(name) or _SCHEMA_BY_KEY.get(name)
             if spec is not None:
@@ -128,7 +128,7 @@ class NodeParameters:
                                          f"{ALIASES[prm.name]} at run time (symbols are accepted at start only)")
                 elif prm.name != "use_sim_time":
                     raise ParameterError(f"unknown parameter {prm.name!r} for node {self.node.get_name()!r}: "
-                                         "`amb params` lists the physics keys, the README the node's own")
+                                         "`amb params` lists the physics keys, `--help` the node's own")
             config = self.config.with_values(changes) if changes else self.config
         except ParameterError as exc:
             return SetParametersResult(successful=False, reason=str(exc))

@@ -1,7 +1,7 @@
 """The plant node: a lifecycle node running amb_plant.Plant at a fixed logical rate, its sensors, shocks
 and contact over ROS 2.
 
-Topics, types and units: amb_plant.interface (and the README's interface contract). The pieces, each
+Topics, types and units: amb_plant.interface (and docs/ros.md's interface contract). The pieces, each
 testable without DDS: a run (amb_plant.plant_run: plant, record, command protocol, sensor model, tick
 timing), its sync mode's runner (amb_plant.runners: lockstep, realtime, internal) and the port that
 publishes and receives for it (ros_port: pre-serialized CDR), the recorder (recorder: a writer process),

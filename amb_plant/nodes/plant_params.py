@@ -1,5 +1,5 @@
 """The plant node's own parameters (beside every amb_plant.params key), declared once: the node, its
-README table and `amb experiment` read them from here."""
+docs/ros.md table and `amb experiment` read them from here."""
 
 from __future__ import annotations
 
@@ -77,7 +77,7 @@ def _topic(name: str) -> tuple[str, str, str]:
 
 USAGE = Usage(
     I.PLANT_NODE, "The touchdown plant: rotor, auxiliary bearing and AMB at sim.rate_hz, publishing the "
-    "displacement sensors and taking the controller's voltages (a lifecycle node; README, ROS interface).", OWN,
+    "displacement sensors and taking the controller's voltages (a lifecycle node; docs/ros.md).", OWN,
     tuple(_topic(t) for t in (I.CLOCK, I.SENSOR, I.CONTACT, I.STATE, I.FLASH, I.CONFIG, I.DIAGNOSTICS)),
     (_topic(I.COMMAND),),
     tuple(("~/" + name, *I.SERVICES[name]) for name in (I.INJECT_SHOCK, I.CONTACT_STATE, I.RESET, I.PAUSE)))

@@ -1,4 +1,4 @@
-"""The plant node's services (README, "Services"): shock, contact state, reset, pause. A call that cannot be
+"""The plant node's services (docs/ros.md, "Services"): shock, contact state, reset, pause. A call that cannot be
 honoured is refused with the reason and counted (``rejected_service_calls``), never raised."""
 
 from __future__ import annotations

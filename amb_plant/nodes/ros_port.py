@@ -85,7 +85,7 @@ class RosPort:
                 who = theirs[0].node_name if "UNKNOWN" not in theirs[0].node_name else "a node not yet named"
                 out.append(f"{who} is on {topic} but does not match: it has {q.reliability.name} "
                            f"{q.durability.name}, the plant {ours.reliability.name} {ours.durability.name} "
-                           "(README, QoS)")
+                           "(docs/ros.md, QoS)")
         return "; " + "; ".join(out) if out else ""
 
     # ---------------------------------------------------------------- Port

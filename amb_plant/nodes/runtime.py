@@ -33,7 +33,7 @@ from ..params import ParameterError
 RELIABLE = QoSProfile(depth=1000, reliability=QoSReliabilityPolicy.RELIABLE)
 LATCHED = QoSProfile(depth=1, reliability=QoSReliabilityPolicy.RELIABLE, durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
 NEWEST = QoSProfile(depth=1, reliability=QoSReliabilityPolicy.BEST_EFFORT)
-# amb/sensor and amb/command by sync mode (README, "QoS"). Lockstep loses nothing: reliable, deep queues.
+# amb/sensor and amb/command by sync mode (docs/ros.md, "QoS"). Lockstep loses nothing: reliable, deep queues.
 # Realtime keeps only what is fresh: the plant offers reliable keep-last-1 (any subscriber matches) and
 # takes commands best effort (any publisher matches); the controller reads and answers best effort,
 # keep last 1, so it always answers the newest sample instead of working through a queue of stale ones.
