@@ -3,7 +3,7 @@ PYTHON ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
 
-.PHONY: setup demo test test-fast lint bench clean
+.PHONY: setup demo docs docs-study test test-fast lint bench clean
 
 setup: $(VENV)/.installed
 
@@ -32,6 +32,22 @@ demo: setup
 	@echo "demo: beta = -180..165 deg in 15 deg steps, headless, one run each, into out/sweep/" >&2
 	$(BIN)/amb sweep --config config/case_study.yaml --out out/sweep --force
 
+# the README's and docs/'s figures and quoted numbers, from the code: the demo's figures copied into
+# docs/img, the rolling table and figure, then every quoted number put in place (docs/quoted_numbers.py;
+# test/test_quoted_numbers.py fails when one is stale). docs-study redraws the study maps (9216 runs).
+docs: demo
+	cp out/beta135.png docs/img/ros_beta135.png
+	cp out/beta-135.png docs/img/ros_beta-135.png
+	cp out/fig4_contact_force.png out/fig5_flash.png docs/img/
+	$(BIN)/python docs/rolling_table.py
+	$(BIN)/python docs/quoted_numbers.py --write
+
+docs-study: setup
+	$(BIN)/amb sweep --config config/touchdown_study.yaml --mark beta=-135,V=0.2 --mark beta=135,V=0.2 \
+	  --out out/touchdown_study --force
+	cp out/touchdown_study/probability.png docs/img/study_probability.png
+	cp out/touchdown_study/peak_force.png docs/img/study_peak_force.png
+
 test: setup
 	$(BIN)/python -m pytest -q test
 
@@ -41,7 +57,7 @@ test-fast: setup
 
 # ruff on everything, mypy on the physics and controller packages (ruff.toml, mypy.ini)
 lint: setup
-	$(BIN)/ruff check amb_plant amb_controller test bench examples launch
+	$(BIN)/ruff check amb_plant amb_controller test bench examples launch docs
 	$(BIN)/mypy
 
 bench: setup

@@ -19,8 +19,9 @@ def row(label: str, model: str, s: dict) -> str:
     spin = s.get("race_spinup_time_s", math.nan)
     spin_text = "" if model == "bush" else f"{spin * 1e3:.1f} ms"
     stator = f"at {s['stator_contact_time_s'] * 1e3:.1f} ms" if s["stator_contact"] else "no"
-    return (f"| {label} | {model} | {s['peak_contact_force_N'] / 1e3:.1f} kN | {s['steady_contact_force_N'] / 1e3:.2f} kN "
-            f"| {s['contact_episodes']} | {s['outcome']} | {spin_text} | {energy_text} | {stator} |")
+    peak, steady = s["peak_contact_force_N"] / 1e3, s["steady_contact_force_N"] / 1e3
+    return (f"| {label} | {model} | {peak:.1f} kN | {steady:.2f} kN | {s['contact_episodes']} | {s['outcome']} "
+            f"| {spin_text} | {energy_text} | {stator} |")
 
 
 def main() -> None:
