@@ -27,7 +27,7 @@ setup(
     python_requires=">=3.10",
     entry_points={
         "console_scripts": [
-            "amb = amb_plant.cli:main",
+            "amb = amb_plant.cli.main:main",
             "plant = amb_plant.nodes.plant_node:main",
             "controller = amb_plant.nodes.controller_node:main",
         ],

@@ -1,6 +1,6 @@
 """Small functional API for the linear view of the AMB + digital PID loop.
 
-The loop is linear about the centre: the AMB gives f = -k_v V_c + k_s z (amb_plant.magnetic.linearise);
+The loop is linear about the centre: the AMB gives f = -k_v V_c + k_s z (amb_plant.model.magnetic.linearise);
 the controller samples z every T, computes V_c with G(z) (amb_controller.pid), delays it ``delay``
 samples and holds it (zero-order hold). For a sinusoid at omega the hold's fundamental is
 (1 - exp(-i omega T)) / (i omega T), so the bearing acts on the rotor as a complex dynamic stiffness

@@ -22,7 +22,7 @@ class AMBController:
     def from_config(cls, cfg, gain: complex | None = None) -> "AMBController":
         """From an amb_plant Config; the harmonic update uses ``gain`` [m/V] or, by default, the open-loop
         gain of the system without contact at rotor.speed (design.open_loop_gain)."""
-        from amb_plant.magnetic import linearise
+        from amb_plant.model.magnetic import linearise
 
         gains = PIDGains.from_config(cfg)
         if gain is None:

@@ -6,7 +6,7 @@ amb_plant.simulate). The ROS controller node, ``amb sim`` and the plant's intern
 through ``build``; a new law is a new module plus one line in ``LAWS``.
 
 When the PID compiled into amb_plant's kernel computes exactly what the configured law does, the headless
-loops use it instead (amb_plant.simulator.compiled_pid).
+loops use it instead (amb_plant.sim.simulator.compiled_pid).
 """
 
 from __future__ import annotations

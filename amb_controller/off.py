@@ -1,5 +1,5 @@
 """Amplifiers off: V_c = 0 on both axes. The magnetic bearing's bias flux then pulls the rotor off centre
-(negative stiffness k_s, amb_plant.magnetic.linearise) and it falls into the auxiliary bearing: the
+(negative stiffness k_s, amb_plant.model.magnetic.linearise) and it falls into the auxiliary bearing: the
 classic amplifier-failure touchdown."""
 
 from __future__ import annotations

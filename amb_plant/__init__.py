@@ -2,12 +2,12 @@
 
 The physics (params, contact, magnetic, kernel, plant, thermal, frames, events) imports no ROS. The
 package face is lazy: ``from amb_plant import simulate`` loads numba then, and ``import
-amb_plant.interface`` (constants) loads neither numba nor matplotlib.
+amb_plant.hil.interface`` (constants) loads neither numba nor matplotlib.
 """
 
 from importlib import import_module
 
-_FACE = {"Config": "params", "ParameterError": "params", "Plant": "plant", "simulate": "simulator"}
+_FACE = {"Config": "params", "ParameterError": "params", "Plant": "sim.plant", "simulate": "sim.simulator"}
 
 __all__ = sorted(_FACE)
 

@@ -47,7 +47,8 @@ def current_rss_mb() -> float:
 
 def write_long_bag(path: Path, seconds: float, storage: str) -> tuple[int, float]:
     """The synthetic bag; returns (messages written, seconds taken)."""
-    from amb_plant import Config, interface as I, simulate
+    from amb_plant import Config, simulate
+    from amb_plant.hil import interface as I
     from amb_plant.bag import BagReader, BagWriter, bag_topic, config_message, write_result_bag
 
     cfg = Config.load(ROOT / "config" / "case_study.yaml", ["sim.duration=0.5", "sim.window=0.1"])
@@ -83,7 +84,7 @@ def write_long_bag(path: Path, seconds: float, storage: str) -> tuple[int, float
 
 def child(path: str, mode: str) -> None:
     """One measurement in this (fresh) process; prints a JSON line."""
-    from amb_plant import interface as I
+    from amb_plant.hil import interface as I
     from amb_plant.bag import TYPESTORE, BagReader
 
     rss0, cur0 = rss_mb(), current_rss_mb()

@@ -30,10 +30,10 @@ from scipy.special import lambertw
 
 from amb_controller.pid import PID, PIDGains
 from amb_plant import Config, ParameterError, simulate
-from amb_plant import layout as L
-from amb_plant.magnetic import amb_force
+from amb_plant.kernel import layout as L
+from amb_plant.model.magnetic import amb_force
 from amb_plant.params import BY_KEY
-from amb_plant.plant import pack
+from amb_plant.sim.plant import pack
 
 amb_force_py = amb_force.py_func  # eq 6 as plain Python
 

@@ -35,8 +35,8 @@ Cases (one table row each; --cases selects a subset, default all):
   much.
 - ``pair-reliable``: the same controller with a reliable keep-last-100 sensor subscription: a controller
   that cannot keep up then works through a queue of old samples, and the command age grows to the depth.
-- ``no-dds``: the project's realtime loop (amb_plant.plant_run.PlantRun driven by
-  amb_plant.runners.realtime) in this process with a Port that drops every message: the physics and the
+- ``no-dds``: the project's realtime loop (amb_plant.hil.plant_run.PlantRun driven by
+  amb_plant.hil.runners.realtime) in this process with a Port that drops every message: the physics and the
   bookkeeping alone against the wall clock, so that the rows below show what DDS adds.
 - ``plant``: the project's plant node alone, realtime mode, not waiting for a controller
   (``python -m amb_plant.nodes.plant_node --ros-args -p mode:=realtime -p wait_for_controller:=false
@@ -45,7 +45,7 @@ Cases (one table row each; --cases selects a subset, default all):
   bench/bench_ros.py calls it (so scheduled as ``amb experiment`` schedules them: the loop on the last CPU,
   the plant's DDS threads SCHED_FIFO where permitted, the controller on the other CPUs); figures
   from the summary it returns. Below its row: the plant loop's calls timed per tick (plant parameter
-  probe_path, amb_plant.tick_probe): p50/p99 of each call, the ticks whose calls overran the period charged
+  probe_path, amb_plant.hil.tick_probe): p50/p99 of each call, the ticks whose calls overran the period charged
   to their longest call, how many of those found the loop's thread blocked (it slept: a lock) or
   preempted, and our controller's CPU per answer and share of a core (its own report).
 - ``experiment-other``: the same with the plant's DDS threads left SCHED_OTHER (dds_priority 0): what the
@@ -362,8 +362,8 @@ def loop_without_dds(seconds: float) -> dict:
     GC frozen, every message dropped: the physics and bookkeeping alone against the wall clock."""
     from amb_plant import Config
     from amb_plant.nodes.experiment import loop_cpu
-    from amb_plant.plant_run import PlantRun
-    from amb_plant.runners import Settings, build
+    from amb_plant.hil.plant_run import PlantRun
+    from amb_plant.hil.runners import Settings, build
 
     run = PlantRun(Config.load(None, [f"sim.duration={seconds}", f"sim.window={min(0.1, seconds)}"]), "realtime")
     runner = build("realtime", run, _NoPort(), Settings(command_timeout=1e9), _NoLog())
@@ -387,9 +387,9 @@ def loop_without_dds(seconds: float) -> dict:
 def experiment(seconds: float, controller: str | None = None, dds_priority: int | None = None) -> dict:
     """The project's plant and controller (``controller``: a command line instead of ours), the plant's loop
     timed call by call (plant parameter probe_path): the summary's figures plus ``probe`` (the overruns by
-    call, amb_plant.tick_probe.overruns) and ``controller_cpu`` (our controller's own report)."""
+    call, amb_plant.hil.tick_probe.overruns) and ``controller_cpu`` (our controller's own report)."""
     from amb_plant import Config
-    from amb_plant import tick_probe
+    from amb_plant.hil import tick_probe
     from amb_plant.nodes.experiment import run_experiment
 
     cfg = Config.load(None, [f"sim.duration={seconds}", f"sim.window={min(0.1, seconds)}"])
@@ -416,7 +416,7 @@ def external(seconds: float) -> dict:
 def breakdown(label: str, r: dict) -> list[str]:
     """Where the plant loop's overruns went (ticks whose calls took longer than the period), and the
     controller's CPU."""
-    from amb_plant import tick_probe
+    from amb_plant.hil import tick_probe
 
     if not isinstance(r, dict) or "probe" not in r:
         return []

@@ -15,8 +15,8 @@ from functools import cache
 from pathlib import Path
 
 from amb_plant import Config, simulate
-from amb_plant.layout import REC_COLUMNS
-from amb_plant.thermal import flash_temperature
+from amb_plant.kernel.layout import REC_COLUMNS
+from amb_plant.model.thermal import flash_temperature
 
 ROOT = Path(__file__).resolve().parent.parent
 CASE = "config/case_study.yaml"

@@ -7,8 +7,8 @@ from __future__ import annotations
 import math
 
 from amb_plant import Config, simulate
-from amb_plant.plots import race_figure, save
-from amb_plant.results import rolling_speed
+from amb_plant.sim.plots import race_figure, save
+from amb_plant.sim.results import rolling_speed
 
 CASES = (("beta = +135", []), ("beta = -135", ["beta=-135"]), ("k_b = 3e8", ["k_b=3e8"]), ("c_b = 2e4", ["c_b=2e4"]))
 

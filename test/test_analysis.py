@@ -8,11 +8,12 @@ import matplotlib.image as mpimg
 import numpy as np
 import pytest
 
-from amb_plant import Config, layout as L, simulate
+from amb_plant import Config, simulate
+from amb_plant.kernel import layout as L
 from amb_plant.analysis import TRACE_POINTS, add_parser, analyze, analyze_bag
-from amb_plant.plant import auto_substeps
+from amb_plant.sim.plant import auto_substeps
 from amb_plant.bag import BagError, BagReader, BagWriter, write_result_bag
-from amb_plant.results import SimResult
+from amb_plant.sim.results import SimResult
 
 CASE = "config/case_study.yaml"
 SHORT = ["sim.duration=0.25", "sim.window=0.05"]
@@ -162,7 +163,7 @@ def test_analyze_writes_every_figure_and_the_report(case, case_bag, kb_bag, tmp_
         d = json.loads((out / f"{name}.json").read_text())
         assert {"summary", "episodes", "phase_lag_over_time", "counts"} <= d.keys()
         assert d["counts"]["/amb/contact"] == d["counts"]["/amb/state"] == 2500
-    assert _png_size(out / "fig4_contact_force.png") == (10 * DPI, round(4.5 * DPI))
+    assert _png_size(out / "fig4_contact_force.png") == (13 * DPI, round(4.5 * DPI))
     assert _png_size(out / "fig5_flash.png") == (7 * DPI, round(4.5 * DPI))
     labels = {d["label"] for d in res["bags"].values()}
     assert labels == {"k_b = 2e8", "k_b = 3e8"}  # the parameter the bags differ in
@@ -231,7 +232,7 @@ def test_command_line(case, case_bag, tmp_path, capsys):
 
 
 def test_amb_main_runs_analyze(case_bag, tmp_path, capsys):
-    from amb_plant.cli import main
+    from amb_plant.cli.main import main
 
     assert main(["analyze", str(case_bag), "--out", str(tmp_path / "o"), "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["bags"]["beta135"]["summary"]["outcome"] == "forward rub"

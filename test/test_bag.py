@@ -8,9 +8,10 @@ import numpy as np
 import pytest
 import yaml
 
-from amb_plant import Config, interface as I, simulate
+from amb_plant import Config, simulate
+from amb_plant.hil import interface as I
 from amb_plant.analysis import analyze_bag
-from amb_plant.jsonio import finite
+from amb_plant.cli.jsonio import finite
 from amb_plant.bag import (TYPESTORE, BagError, BagReader, BagWriter, joint_state, read_bag, vector3_stamped,
                            write_result_bag)
 

@@ -11,7 +11,7 @@ import pytest
 import yaml
 from rosbags.rosbag2 import Reader
 
-from amb_plant import interface as I
+from amb_plant.hil import interface as I
 from amb_plant.analysis import add_parser as add_analyze_parser
 from amb_plant.bag import (TYPESTORE, BagError, BagReader, BagWriter, joint_state, stamp_of,
                            vector3_stamped)
@@ -37,7 +37,7 @@ def mcap_record_bytes(k: int) -> int:
 CHILD = """
 import sys, time
 sys.path.insert(0, {root!r})
-from amb_plant import interface as I
+from amb_plant.hil import interface as I
 from amb_plant.bag import BagWriter, TYPESTORE, joint_state
 bag = BagWriter({path!r}, storage={storage!r})
 def write(k):

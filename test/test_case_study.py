@@ -41,7 +41,7 @@ def test_rub_radius_sits_on_the_clearance_plus_mount_and_hertz_deflection(rub):
 def test_halving_the_internal_step_changes_peak_and_steady_force_below_half_a_percent(changes):
     # coarse: the automatic count (sim.substeps = 0: the static count where a contact may start, each contact
     # tick its own, substeps module); fine: every tick at twice the static count
-    from amb_plant.plant import auto_substeps
+    from amb_plant.sim.plant import auto_substeps
 
     base = CFG.with_values(changes)
     coarse = simulate(base).summary()

@@ -1,4 +1,4 @@
-"""Pre-serialized CDR (amb_plant.cdr) against two independent serializers: rclpy's (rmw_fastrtps) and rosbags'.
+"""Pre-serialized CDR (amb_plant.hil.cdr) against two independent serializers: rclpy's (rmw_fastrtps) and rosbags'.
 
 rosbags writes zero padding and ends the message at its last field, as the encoders do: there the bytes
 must be equal. rmw leaves alignment padding as its buffer held it and may hand back a few bytes past the
@@ -17,9 +17,9 @@ from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState, Temperature
 
-from amb_plant import interface as I
+from amb_plant.hil import interface as I
 from amb_plant.bag import TYPESTORE
-from amb_plant.cdr import (ClockEncoder, CdrError, JointStateEncoder, TemperatureEncoder, Vector3StampedEncoder,
+from amb_plant.hil.cdr import (ClockEncoder, CdrError, JointStateEncoder, TemperatureEncoder, Vector3StampedEncoder,
                            decode_joint_state, decode_vector3_stamped)
 
 NS = 10**9
@@ -250,7 +250,7 @@ def test_diagnostics_encoder_equals_the_serializers():
     from rclpy.serialization import deserialize_message
 
     from amb_plant.bag import TYPESTORE
-    from amb_plant.cdr import DiagnosticsEncoder
+    from amb_plant.hil.cdr import DiagnosticsEncoder
 
     T = TYPESTORE.types
     odd = {"k" * i: "v" * (7 - i) for i in range(7)}     # every string length mod 4, an empty key

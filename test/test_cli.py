@@ -16,7 +16,7 @@ import time
 import numpy as np
 import pytest
 
-from amb_plant.events import OUTCOMES
+from amb_plant.model.events import OUTCOMES
 from amb_plant.params import Config, ParameterError
 
 SIM_KEYS = {"peak_contact_force_N", "steady_contact_force_N", "contact_episodes", "in_contact_at_end", "outcome",
@@ -134,8 +134,8 @@ def _read_some(fd: int) -> bytes:
 
 
 def test_plot_title_names_the_overrides(monkeypatch, tmp_path):
-    from amb_plant import cli
-    from amb_plant.results import SimResult
+    from amb_plant.cli import main as cli
+    from amb_plant.sim.results import SimResult
 
     titles = []
     monkeypatch.setattr(SimResult, "plot", lambda self, path, title="": titles.append(title))
@@ -162,7 +162,7 @@ def test_node_commands_pass_the_readme_ros_args_untouched(monkeypatch, argv):
     """README: ``amb plant --ros-args -p key:=value``; argparse used to stop at --ros-args."""
     import types
 
-    from amb_plant import cli
+    from amb_plant.cli import main as cli
 
     seen = []
     for name in ("plant_node", "controller_node"):
@@ -210,8 +210,8 @@ def test_a_realtime_run_whose_timing_was_lost_exits_5_unless_tolerated(monkeypat
     port and fake clock: 10 % answered, below the 20 % lost limit), as amb experiment gets it from the plant:
     each breach is an ``amb: warning:`` line, the exit code is TIMING_LOST with one error line, and
     --tolerate-timing makes it 0 with that line as a warning."""
-    from amb_plant.cli import main
-    from amb_plant.exitcodes import TIMING_LOST
+    from amb_plant.cli.main import main
+    from amb_plant.cli.exitcodes import TIMING_LOST
     from test_runners import drive
 
     summary = drive("realtime", delay=lambda k: 1 if k % 10 == 0 else None)[0].summary()
@@ -230,7 +230,7 @@ def test_a_realtime_run_whose_timing_was_lost_exits_5_unless_tolerated(monkeypat
 
 def test_a_degraded_realtime_run_warns_and_exits_0(monkeypatch, capsys):
     """Answers 3 ticks after their sample: 2 beyond the designed delay, past the held limit of 1."""
-    from amb_plant.cli import main
+    from amb_plant.cli.main import main
     from test_runners import drive
 
     _experiment_returning(monkeypatch, drive("realtime", delay=lambda k: 3)[0].summary())

@@ -1,8 +1,8 @@
-"""The command protocol (amb_plant.commands) with plain calls: every verdict, losses and resynchronisation."""
+"""The command protocol (amb_plant.hil.commands) with plain calls: every verdict, losses and resynchronisation."""
 
 import math
 
-from amb_plant.commands import CommandProtocol
+from amb_plant.hil.commands import CommandProtocol
 
 
 def lockstep(**kw) -> CommandProtocol:
@@ -118,10 +118,10 @@ def test_a_command_stamped_for_no_published_sample_is_recorded_at_the_current_ti
     time: it failed the whole recorded run) or one of a sample not yet published (2^31 - 1 s: a bag of 68
     years) is recorded at the current tick's time, and the run goes on with the command rejected."""
     from amb_plant import Config
-    from amb_plant import interface as I
-    from amb_plant.cdr import Vector3StampedEncoder
+    from amb_plant.hil import interface as I
+    from amb_plant.hil.cdr import Vector3StampedEncoder
     from amb_plant.nodes.plant_commands import CommandIntake
-    from amb_plant.plant_run import PlantRun
+    from amb_plant.hil.plant_run import PlantRun
 
     class Recorder:
         def __init__(self):

@@ -8,8 +8,9 @@ from scipy.integrate import quad
 from scipy.optimize import brentq
 from scipy.special import lambertw
 
-from amb_plant.contact import Y_SPLIT, Y_TURN, contact_force, half_length, heat_flux, hertz_constants, penetration, \
-    pressure
+from amb_plant.model.contact import (
+    Y_SPLIT, Y_TURN, contact_force, half_length, heat_flux, hertz_constants, penetration, pressure,
+)
 
 # case-study data
 R_R, R_B, L_B, C_R, E, NU = 0.0445, 0.045, 0.010, 0.5e-3, 2.1e11, 0.3
@@ -116,8 +117,8 @@ def test_force_is_zero_out_of_contact_and_monotone_through_the_split_and_the_tur
 def test_the_kernels_compiled_law_is_this_one():
     """numba caches the kernel per kernel.py, not per contact.py: a stale cache would keep an old law."""
     from amb_plant import Config
-    from amb_plant.kernel import state_force
-    from amb_plant.plant import pack
+    from amb_plant.kernel.tick import state_force
+    from amb_plant.sim.plant import pack
 
     p = pack(Config())
     pen = eq3(250e3)

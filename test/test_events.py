@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from amb_plant.events import classify
+from amb_plant.model.events import classify
 
 DT = 1e-4
 T = np.arange(1000) * DT

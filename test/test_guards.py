@@ -13,9 +13,9 @@ from scipy.integrate import solve_ivp
 from amb_controller import AMBController
 from amb_controller.pid import PID, PIDGains
 from amb_plant import Config, Plant, simulate
-from amb_plant import simulator
-from amb_plant.jsonio import dumps
-from amb_plant.results import contact_law_limit
+from amb_plant.sim import simulator
+from amb_plant.cli.jsonio import dumps
+from amb_plant.sim.results import contact_law_limit
 
 CFG = Config()
 
@@ -146,6 +146,6 @@ def test_an_interrupted_run_says_so():
 
 
 def test_importing_the_interface_loads_neither_numba_nor_matplotlib():
-    code = "import sys, amb_plant.interface; print(sorted(m for m in ('numba', 'matplotlib') if m in sys.modules))"
+    code = "import sys, amb_plant.hil.interface; print(sorted(m for m in ('numba', 'matplotlib') if m in sys.modules))"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "[]"

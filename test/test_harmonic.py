@@ -9,8 +9,8 @@ from amb_controller import AMBController, SynchronousCompensator
 from amb_controller.design import dynamic_stiffness, open_loop_gain, synchronous_response
 from amb_controller.pid import PIDGains
 from amb_plant import Config, simulate
-from amb_plant.frames import synchronous_vector
-from amb_plant.magnetic import linearise
+from amb_plant.model.frames import synchronous_vector
+from amb_plant.model.magnetic import linearise
 
 CFG = Config.load("config/case_study.yaml")
 LIN = linearise(CFG["c_m"], CFG["amb.k_m"], CFG["amb.k_f"], CFG["amb.bias_voltage"])

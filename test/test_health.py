@@ -1,6 +1,6 @@
-"""The plant's /diagnostics level and message (amb_plant.health), with plain calls."""
+"""The plant's /diagnostics level and message (amb_plant.hil.health), with plain calls."""
 
-from amb_plant.health import health
+from amb_plant.hil.health import health
 
 
 def test_a_healthy_run_says_what_it_is_doing():

@@ -1,8 +1,8 @@
-"""The numba cache is dropped when a compiled module's source changes (amb_plant.jitcache)."""
+"""The numba cache is dropped when a compiled module's source changes (amb_plant.kernel.jitcache)."""
 
 import os
 
-from amb_plant import jitcache
+from amb_plant.kernel import jitcache
 
 
 def test_a_changed_source_drops_the_cached_machine_code(tmp_path, monkeypatch):
@@ -10,7 +10,7 @@ def test_a_changed_source_drops_the_cached_machine_code(tmp_path, monkeypatch):
     for name in jitcache.SOURCES:
         (root / name).parent.mkdir(parents=True, exist_ok=True)
         (root / name).write_text("x = 1\n")
-    cache = root / "bearings" / "__pycache__"
+    cache = root / "model" / "bearings" / "__pycache__"
     cache.mkdir(parents=True)
     monkeypatch.setattr(jitcache, "ROOT", root)
     monkeypatch.setattr(jitcache, "STAMP", root / "__pycache__" / "numba_sources.fingerprint")
@@ -18,7 +18,7 @@ def test_a_changed_source_drops_the_cached_machine_code(tmp_path, monkeypatch):
     (cache / "rolling.friction-1.py311.nbi").write_text("")
     (cache / "rolling.friction-1.py311.1.nbc").write_text("")
     assert not jitcache.check() and len(list(cache.iterdir())) == 2        # nothing changed: kept
-    contact = root / "contact.py"
+    contact = root / "model" / "contact.py"
     contact.write_text("x = 2\n")
     os.utime(contact, ns=(1, 10**9))
     assert jitcache.check() and list(cache.iterdir()) == []               # the contact law changed: dropped
@@ -34,11 +34,11 @@ def test_every_compiled_function_the_kernel_can_reach_is_fingerprinted():
     from numba.core.registry import CPUDispatcher
 
     import amb_plant
-    import amb_plant.kernel  # noqa: F401  (loads the compiled modules)
+    import amb_plant.kernel.tick  # noqa: F401  (loads the compiled modules)
 
     seen = set()
     for info in pkgutil.walk_packages(amb_plant.__path__, "amb_plant."):
-        if ".nodes" in info.name:
+        if ".nodes" in info.name or info.name.endswith(".__main__"):    # __main__ runs the command
             continue
         module = importlib.import_module(info.name)
         for value in vars(module).values():
@@ -47,4 +47,4 @@ def test_every_compiled_function_the_kernel_can_reach_is_fingerprinted():
                 seen.add(path)
     fingerprinted = {(jitcache.ROOT / name).resolve() for name in jitcache.SOURCES}
     assert seen and seen <= fingerprinted, sorted(map(str, seen - fingerprinted))
-    assert (jitcache.ROOT / "substeps.py").resolve() in seen
+    assert (jitcache.ROOT / "kernel" / "substeps.py").resolve() in seen

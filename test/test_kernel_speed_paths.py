@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 from amb_plant import Config, simulate
-from amb_plant import free_flight as F
-from amb_plant import layout as L
-from amb_plant import plant as plant_module
-from amb_plant.plant import Plant
+from amb_plant.kernel import free_flight as F
+from amb_plant.kernel import layout as L
+from amb_plant.sim import plant as plant_module
+from amb_plant.sim.plant import Plant
 
 CFG = Config()
 TOUCH_ONCE = {"initial.speed": 0.01, "rotor.eccentricity": 1e-5}   # one light touch, then free

@@ -1,10 +1,10 @@
-"""The kernel's layouts (amb_plant.layout): every index constant names the row of its table at its place,
+"""The kernel's layouts (amb_plant.kernel.layout): every index constant names the row of its table at its place,
 and the layouts are importable without numba."""
 
 import subprocess
 import sys
 
-from amb_plant import layout as L
+from amb_plant.kernel import layout as L
 
 
 def check(table, constant_of):
@@ -23,7 +23,7 @@ def test_each_constant_indexes_its_own_row():
 
 
 def test_the_layouts_load_no_numba():
-    code = "import sys, amb_plant.layout; print('numba' in sys.modules)"
+    code = "import sys, amb_plant.kernel.layout; print('numba' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "False"
 
@@ -31,8 +31,8 @@ def test_the_layouts_load_no_numba():
 def test_pack_copies_every_configured_slot_and_derives_the_rest():
     """Each slot with a Config key holds that key's value; the derived ones hold their own formulas."""
     from amb_plant import Config
-    from amb_plant.contact import hertz_of
-    from amb_plant.plant import auto_substeps, pack
+    from amb_plant.model.contact import hertz_of
+    from amb_plant.sim.plant import auto_substeps, pack
 
     cfg = Config.load("config/case_study.yaml", [])
     p = pack(cfg)

@@ -9,8 +9,8 @@ import pytest
 from amb_controller.design import dynamic_stiffness, pid_response, synchronous_response
 from amb_controller.pid import PID, PIDGains
 from amb_plant import Config, simulate
-from amb_plant.frames import synchronous_vector
-from amb_plant.magnetic import amb_force, linearise
+from amb_plant.model.frames import synchronous_vector
+from amb_plant.model.magnetic import amb_force, linearise
 
 CFG = Config()
 M = CFG["m_r"]

@@ -3,7 +3,7 @@
 import pytest
 
 from amb_plant import Config
-from amb_plant.magnetic import amb_force, linearise
+from amb_plant.model.magnetic import amb_force, linearise
 
 CFG = Config()
 ARGS = (CFG["c_m"], CFG["amb.k_m"], CFG["amb.k_f"], CFG["amb.bias_voltage"])

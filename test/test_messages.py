@@ -1,12 +1,14 @@
-"""Tick -> message fields (amb_plant.messages): hand values, and the record columns by name."""
+"""Tick -> message fields (amb_plant.hil.messages): hand values, and the record columns by name."""
 
 import math
 
 import numpy as np
 import pytest
 
-from amb_plant import Config, layout as L, messages as M
-from amb_plant.plant import Plant
+from amb_plant import Config
+from amb_plant.kernel import layout as L
+from amb_plant.hil import messages as M
+from amb_plant.sim.plant import Plant
 
 TWO_PI = 2 * math.pi
 

@@ -9,7 +9,7 @@ import pytest
 
 from amb_plant import Config, simulate
 from amb_plant.analysis import TouchdownStream
-from amb_plant.frames import phase_lag_deg
+from amb_plant.model.frames import phase_lag_deg
 from amb_plant.params import BY_KEY
 
 # keys whose value changes sign under y -> -y: the spin and the angles from the x axis, and y values

@@ -8,7 +8,7 @@ import pytest
 from std_srvs.srv import SetBool, Trigger
 
 from amb_plant import Config, simulate
-from amb_plant.interface import stamp_ns
+from amb_plant.hil.interface import stamp_ns
 from amb_plant.nodes.experiment import run_experiment
 from rostest import log_of, read_json, values_of, wait_exit
 

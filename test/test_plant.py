@@ -120,7 +120,7 @@ def test_plant_reports_contact_state_and_applies_configured_shocks():
 
 def test_running_record_summary_equals_the_full_record():
     """The plant node keeps only the last sim.window of rows: its summary is the full record's."""
-    from amb_plant.results import RunningRecord
+    from amb_plant.sim.results import RunningRecord
 
     cfg = Config.load("config/case_study.yaml", ["sim.duration=0.25", "sim.window=0.05"])
     res = simulate(cfg)

@@ -1,4 +1,4 @@
-"""Figures (amb_plant.plots): no pyplot and no backend chosen at import; axes that hold their data."""
+"""Figures (amb_plant.sim.plots): no pyplot and no backend chosen at import; axes that hold their data."""
 
 import math
 import os
@@ -8,14 +8,14 @@ import sys
 import numpy as np
 import pytest
 
-from amb_plant.plots import contact_overlay_figure, flash_figure, touchdown_figure
+from amb_plant.sim.plots import contact_overlay_figure, flash_figure, touchdown_figure
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 C_M, C_R = 0.8e-3, 0.5e-3  # case study clearances [m]
 
 
 def test_import_neither_loads_pyplot_nor_chooses_a_backend():
-    code = ("import sys, matplotlib, amb_plant.plots; "
+    code = ("import sys, matplotlib, amb_plant.sim.plots; "
             "print('matplotlib.pyplot' in sys.modules, matplotlib.get_backend())")
     env = {**os.environ, "MPLBACKEND": "svg"}  # the user's choice (a notebook's, say) must survive the import
     out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env, capture_output=True, text=True, check=True)
@@ -74,7 +74,7 @@ def test_figure5_draws_curves_that_would_coincide_once_and_names_every_bag():
 def test_race_figure_draws_each_run_against_the_rolling_speed():
     import numpy as np
 
-    from amb_plant.plots import race_figure
+    from amb_plant.sim.plots import race_figure
 
     t = np.linspace(0.0, 0.01, 11)
     fig = race_figure([("a", t, 100 * t, 0 * t), ("b", t, 50 * t, 0 * t)], rolling=988.9)
@@ -85,7 +85,7 @@ def test_race_figure_draws_each_run_against_the_rolling_speed():
 
 def test_race_figure_spans_the_spin_up_not_the_whole_run():
     """Spin-up within 5 ms of a 600 ms run: the axis shows twice the time to 99 % of the rolling speed."""
-    from amb_plant.plots import race_figure
+    from amb_plant.sim.plots import race_figure
 
     t = np.arange(6001) * 1e-4
     omega = np.minimum(988.9, 988.9 * t / 5e-3)            # 99 % at 4.95 ms

@@ -5,8 +5,8 @@ import math
 import pytest
 
 from amb_plant import Config, ParameterError, simulate
-from amb_plant.plant import auto_substeps
-from amb_plant.preflight import check
+from amb_plant.sim.plant import auto_substeps
+from amb_plant.params.preflight import check
 
 CFG = Config()
 

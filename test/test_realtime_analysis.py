@@ -6,13 +6,14 @@ import json
 import numpy as np
 import pytest
 
-from amb_plant import Config, layout as L, simulate
-from amb_plant import interface as I
+from amb_plant import Config, simulate
+from amb_plant.kernel import layout as L
+from amb_plant.hil import interface as I
 from amb_plant.analysis import analyze, analyze_bag
 from amb_plant.bag import TYPESTORE, BagReader, BagWriter, write_result_bag
 from amb_plant.bag.result_bag import String
-from amb_plant.cdr import DiagnosticsEncoder, Vector3StampedEncoder
-from amb_plant.timing import RUN_KEYS
+from amb_plant.hil.cdr import DiagnosticsEncoder, Vector3StampedEncoder
+from amb_plant.hil.timing import RUN_KEYS
 
 CASE = "config/case_study.yaml"
 SHORT = ["sim.duration=0.25", "sim.window=0.05"]

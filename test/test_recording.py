@@ -133,7 +133,7 @@ def test_a_realtime_bag_analyses_to_its_live_summary(in_domain, tmp_path, capsys
     """The case study in realtime (amb/contact and amb/state every 10 ticks, amb/sensor every tick): `amb
     analyze --json` of its bag against the plant's own summary (summary_path): ticks, logical time, peak
     force and episodes equal, and the timing verdict the plant recorded before closing the bag."""
-    from amb_plant.cli import main
+    from amb_plant.cli.main import main
 
     cfg = Config.load("config/case_study.yaml", ["sim.duration=0.4", "sim.window=0.1"])
     live = run_experiment(cfg, "realtime", bag=tmp_path / "rt")

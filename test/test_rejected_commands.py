@@ -13,11 +13,11 @@ from geometry_msgs.msg import Vector3Stamped
 from rclpy.serialization import serialize_message
 
 from amb_plant import Config
-from amb_plant.cdr import decode_vector3_stamped
-from amb_plant.commands import REJECTED_SHARE_MAX, CommandProtocol
-from amb_plant.exitcodes import COMMANDS_REJECTED
-from amb_plant.plant_run import PlantRun
-from amb_plant.runners import Settings, build
+from amb_plant.hil.cdr import decode_vector3_stamped
+from amb_plant.hil.commands import REJECTED_SHARE_MAX, CommandProtocol
+from amb_plant.cli.exitcodes import COMMANDS_REJECTED
+from amb_plant.hil.plant_run import PlantRun
+from amb_plant.hil.runners import Settings, build
 from rostest import ROOT, ros_env
 from test_runners import CASE, Clock, Log, Port
 
@@ -126,7 +126,7 @@ def test_rejected_share_max_is_a_plant_parameter_with_a_range():
 
 def test_amb_experiment_exits_6_for_such_a_run_unless_tolerated(monkeypatch, capsys):
     import amb_plant.nodes.experiment as experiment
-    from amb_plant.cli import main
+    from amb_plant.cli.main import main
 
     summary, port = drive_lockstep(IntPort)
     monkeypatch.setattr(experiment, "run_experiment", lambda *a, **kw: json.loads(json.dumps(summary)))

@@ -1,4 +1,4 @@
-"""The sync-mode runners (amb_plant.runners) without DDS: a Port of plain Python whose controller answers
+"""The sync-mode runners (amb_plant.hil.runners) without DDS: a Port of plain Python whose controller answers
 with known delays, and a fake wall clock."""
 
 from __future__ import annotations
@@ -10,12 +10,12 @@ import pytest
 
 from amb_controller import laws
 from amb_plant import Config
-from amb_plant import layout as L
-from amb_plant.plant_run import PlantRun
-from amb_plant.runners import Settings, build
-from amb_plant.runners.realtime import STARVE_LIMIT
-from amb_plant.simulator import simulate
-from amb_plant.timing import Thresholds, TickTiming, assess
+from amb_plant.kernel import layout as L
+from amb_plant.hil.plant_run import PlantRun
+from amb_plant.hil.runners import Settings, build
+from amb_plant.hil.runners.realtime import STARVE_LIMIT
+from amb_plant.sim.simulator import simulate
+from amb_plant.hil.timing import Thresholds, TickTiming, assess
 
 CASE = ["sim.duration=0.02", "sim.window=0.01"]   # 200 ticks; the running record keeps the last 100
 
@@ -207,7 +207,7 @@ def test_contact_decimation_publishes_one_message_per_window_with_its_peak():
 def test_windows_of_rows_and_of_chunks_agree_and_a_cut_run_sends_its_last_window():
     """The same record as ticks (realtime, lockstep) or in chunks of any length (internal mode) gives the
     same windows; a run that stops inside a window gets it from flush."""
-    from amb_plant.runners.window import Windows
+    from amb_plant.hil.runners.window import Windows
 
     rec = simulate(Config.load("config/case_study.yaml", ["sim.duration=0.03"])).rec
     n = len(rec)

@@ -1,4 +1,4 @@
-"""The displacement sensor model (amb_plant.sensor): offset, white noise and quantisation against their
+"""The displacement sensor model (amb_plant.model.sensor): offset, white noise and quantisation against their
 definitions and statistics, its sensor.* schema keys, and what a headless controller reads through it."""
 
 import math
@@ -8,9 +8,9 @@ import pytest
 
 from amb_controller import laws
 from amb_plant import Config, ParameterError, simulate
-from amb_plant.cli import cmd_params
-from amb_plant.sensor import SensorModel
-from amb_plant.simulator import compiled_pid
+from amb_plant.cli.main import cmd_params
+from amb_plant.model.sensor import SensorModel
+from amb_plant.sim.simulator import compiled_pid
 
 QUIET = {"rotor.eccentricity": 0.0, "initial.x_r": 0.0, "initial.speed": 0.0}   # levitated at rest
 SHORT = {"sim.duration": 0.05, "sim.window": 0.01}

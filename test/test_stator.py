@@ -10,11 +10,11 @@ from scipy.integrate import solve_ivp
 from scipy.special import lambertw
 
 from amb_plant import Config, simulate
-from amb_plant import layout as L
-from amb_plant import simulator
+from amb_plant.kernel import layout as L
+from amb_plant.sim import simulator
 from amb_plant.analysis import TouchdownStream
-from amb_plant.plots import touchdown_figure
-from amb_plant.results import RunningRecord, stator_crossing
+from amb_plant.sim.plots import touchdown_figure
+from amb_plant.sim.results import RunningRecord, stator_crossing
 
 C_M = 0.8e-3
 

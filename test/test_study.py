@@ -12,7 +12,7 @@ import time
 import numpy as np
 import pytest
 
-from amb_plant.events import OUTCOMES
+from amb_plant.model.events import OUTCOMES
 from amb_plant.params import Config
 from amb_plant.study import StudyError
 from amb_plant.study.design import inputs, unit_points

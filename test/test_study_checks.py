@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from amb_plant import cli
+from amb_plant.cli import main as cli
 from amb_plant.params import Config
 from amb_plant.study.engine import run_study
 from amb_plant.study.spec import build

@@ -13,7 +13,7 @@ from amb_plant.study.stats import cell_stats
 @pytest.fixture
 def drawn(monkeypatch):
     out = []
-    monkeypatch.setattr("amb_plant.plots.save", lambda fig, path: out.append(fig))
+    monkeypatch.setattr("amb_plant.sim.plots.save", lambda fig, path: out.append(fig))
     return out
 
 

@@ -1,4 +1,5 @@
-"""The substep counts (amb_plant.substeps) against eq 3 and the bearing's linear modes, computed independently."""
+"""The substep counts (amb_plant.kernel.substeps) against eq 3 and the bearing's linear modes, computed
+independently."""
 
 import math
 
@@ -6,10 +7,10 @@ import numpy as np
 import pytest
 
 from amb_plant import Config, simulate
-from amb_plant import layout as L
-from amb_plant import substeps as S
-from amb_plant.contact import penetration
-from amb_plant.plant import auto_substeps, pack
+from amb_plant.kernel import layout as L
+from amb_plant.kernel import substeps as S
+from amb_plant.model.contact import penetration
+from amb_plant.sim.plant import auto_substeps, pack
 
 CFG = Config({})
 P = pack(CFG)

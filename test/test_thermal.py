@@ -9,8 +9,8 @@ from scipy.integrate import quad
 from scipy.special import k0
 
 from amb_plant import Config
-from amb_plant.contact import hertz_of
-from amb_plant.thermal import flash_temperature, partition
+from amb_plant.model.contact import hertz_of
+from amb_plant.model.thermal import flash_temperature, partition
 
 CFG = Config()
 
@@ -71,7 +71,7 @@ def test_bad_inputs_are_rejected():
 
 
 def test_max_rise_table_interpolates_the_direct_profile():
-    from amb_plant.thermal import MaxRiseTable
+    from amb_plant.model.thermal import MaxRiseTable
 
     table = MaxRiseTable(CFG, f_min=1e3, f_max=1e5, points=11, profile_points=41)
     for f in (1.7e3, 15e3, 44e3):

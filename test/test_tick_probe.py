@@ -1,4 +1,4 @@
-"""Where the realtime loop's time goes (amb_plant.tick_probe): the attribution on hand-made ticks, and the
+"""Where the realtime loop's time goes (amb_plant.hil.tick_probe): the attribution on hand-made ticks, and the
 realtime runner timing its calls against a fake clock whose costs are known."""
 
 from __future__ import annotations
@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from amb_plant import Config
-from amb_plant import tick_probe as tp
-from amb_plant.plant_run import PlantRun
-from amb_plant.runners import Settings, build
+from amb_plant.hil import tick_probe as tp
+from amb_plant.hil.plant_run import PlantRun
+from amb_plant.hil.runners import Settings, build
 from test_runners import CASE, Clock, Log, Port
 
 
@@ -78,7 +78,7 @@ print(policy == os.SCHED_FIFO, os.sched_getaffinity(0) == {cpu}, lines[-1])
 def test_a_loop_without_slack_sends_every_message_within_the_lag_limit():
     """Every tick 150 us of work in a 100 us period: no slack ever, so the messages waiting for it go out
     on the critical path, none more than LAG_LIMIT entries late, and every tick's outputs are sent once."""
-    from amb_plant.runners.realtime import LAG_LIMIT
+    from amb_plant.hil.runners.realtime import LAG_LIMIT
 
     cfg = Config.load(None, [*CASE, "sim.window=0.02"])
     run = PlantRun(cfg, "realtime")

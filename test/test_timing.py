@@ -1,4 +1,4 @@
-"""The realtime run's timing verdict (amb_plant.timing.verdict) on hand-made inputs, at and around each of
+"""The realtime run's timing verdict (amb_plant.hil.timing.verdict) on hand-made inputs, at and around each of
 its limits, and the reasons the limits have (the linearised loop's damping, the bare pair's figures)."""
 
 import pytest
@@ -6,8 +6,8 @@ import pytest
 from amb_controller.design import dynamic_stiffness
 from amb_controller.pid import PIDGains
 from amb_plant import Config
-from amb_plant.magnetic import linearise
-from amb_plant.timing import KEEP_UP, VERDICT_LEVEL, Thresholds, verdict
+from amb_plant.model.magnetic import linearise
+from amb_plant.hil.timing import KEEP_UP, VERDICT_LEVEL, Thresholds, verdict
 
 RATE = 1e4
 LIMITS = Thresholds()

@@ -14,14 +14,14 @@ import math
 from pathlib import Path
 from typing import Iterable, Mapping
 
-from .. import interface as I
+from ..hil import interface as I
 from ..bag import BagError, BagReader, stamp_of
-from ..cli_options import default_config
-from ..jsonio import finite
-from ..messages import PLANT
+from ..cli.options import default_config
+from ..cli.jsonio import finite
+from ..hil.messages import PLANT
 from ..params import BY_KEY, Config, ParameterError, parse_overrides
-from ..sensor import SensorModel
-from ..timing import RUN_KEYS, verdict_lines
+from ..model.sensor import SensorModel
+from ..hil.timing import RUN_KEYS, verdict_lines
 from .stream import TRACE_POINTS, TouchdownStream
 
 TOPIC_KEYS = {"contact": I.CONTACT, "state": I.STATE, "config": I.CONFIG, "sensor": I.SENSOR,
@@ -110,7 +110,7 @@ class BagAnalysis:
 
     def plot(self, path: str | Path | None = None, title: str = ""):
         """Figure 2/3 panels from the trace; saved to ``path`` (PNG) if given, else returned."""
-        from ..plots import case_text, save, touchdown_figure
+        from ..sim.plots import case_text, save, touchdown_figure
 
         c = self.cfg
         t, x, y, f = self.trace()

@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 from ..bag import BagError
-from ..cli_options import config_path, error, warn
+from ..cli.options import config_path, error, warn
 from ..params import Config, ParameterError
 from .bag_analysis import TOPIC_KEYS
 from .report import analyze

@@ -8,7 +8,7 @@ import math
 from pathlib import Path
 from typing import Any, Iterable, Mapping
 
-from ..jsonio import finite
+from ..cli.jsonio import finite
 from ..params import BY_KEY, Config, ParameterError
 from .bag_analysis import BagAnalysis, analyze_bag
 
@@ -55,9 +55,9 @@ def analyze(paths: Iterable[str | Path], out_dir: str | Path, cfg: Config | None
     ``fig4_contact_force.png`` (overlay), ``fig5_flash.png`` (flash temperature at each non-zero steady
     contact force), ``fig_race.png`` (rolling-model bags: race speed against the rolling speed, and the
     contact force), ``summary.json`` (all bags) and ``report.md``. Returns what summary.json holds."""
-    from ..plots import contact_overlay_figure, flash_figure, race_figure, save
-    from ..results import rolling_speed
-    from ..thermal import flash_temperature
+    from ..sim.plots import contact_overlay_figure, flash_figure, race_figure, save
+    from ..sim.results import rolling_speed
+    from ..model.thermal import flash_temperature
 
     paths = [Path(p) for p in paths]
     if not paths:

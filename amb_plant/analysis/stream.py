@@ -47,11 +47,11 @@ import math
 
 import numpy as np
 
-from ..events import classify
-from ..frames import phase_lag_deg, synchronous_vector
+from ..model.events import classify
+from ..model.frames import phase_lag_deg, synchronous_vector
 from ..params import Config
-from ..results import crossing_time, race_spinup, validity_flags
-from ..simulator import ticks_of
+from ..sim.results import crossing_time, race_spinup, validity_flags
+from ..sim.simulator import ticks_of
 
 TRACE_POINTS = 20000  # bound on the figure trace (buckets)
 MAX_EPISODES = 100000  # episodes kept in the list (all are counted)

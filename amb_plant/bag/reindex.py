@@ -11,7 +11,7 @@ from typing import NamedTuple
 
 from rosbags.rosbag2 import Writer
 
-from ..cli_options import error
+from ..cli.options import error
 from .format import BAG_VERSION, STORAGES, BagError, check_replaceable, one_line
 from .reader import BagReader
 from .unclosed import digest, storage_file

@@ -9,16 +9,16 @@ from typing import TYPE_CHECKING, Any, Iterable
 
 import numpy as np
 
-from .. import interface as I
-from .. import layout as L
-from .. import messages as M
-from ..cdr import JointStateEncoder, Vector3StampedEncoder
-from ..runners.window import Windows
+from ..hil import interface as I
+from ..kernel import layout as L
+from ..hil import messages as M
+from ..hil.cdr import JointStateEncoder, Vector3StampedEncoder
+from ..hil.runners.window import Windows
 from .format import TYPESTORE, BagError, bag_topic
 from .writer import BagWriter
 
 if TYPE_CHECKING:
-    from ..results import SimResult
+    from ..sim.results import SimResult
 
 _T = TYPESTORE.types
 Time = _T["builtin_interfaces/msg/Time"]

@@ -18,9 +18,11 @@ from typing import Any
 from rosbags.interfaces import Qos
 from rosbags.rosbag2 import Writer
 
-from .. import interface as I
-from .format import (BAG_VERSION, DEFAULT_QOS, STORAGES, TYPESTORE, BagError, check_replaceable, interface_name,
-                     one_line, qos, reason)
+from ..hil import interface as I
+from .format import (
+    BAG_VERSION, DEFAULT_QOS, STORAGES, TYPESTORE, BagError, check_replaceable, interface_name, one_line, qos,
+    reason,
+)
 
 SQLITE_COMMIT_PERIOD = 1.0  # [s] wall time between commits of a sqlite3 bag being written
 

@@ -2,7 +2,7 @@
 optional synchronous-harmonic compensation) over ROS 2.
 
 Answers every amb/sensor message it takes at once with an amb/command carrying that message's stamp,
-pre-serialized (amb_plant.cdr). ``mode`` sets the QoS (runtime.SENSOR_IN / COMMAND_OUT): lockstep
+pre-serialized (amb_plant.hil.cdr). ``mode`` sets the QoS (runtime.SENSOR_IN / COMMAND_OUT): lockstep
 reads every sample from a reliable deep queue, realtime keeps only the newest (best effort, keep last
 1), so the controller answers fresh samples and skips those it had no time for. No executor: the loop
 blocks on a wait set (poller.Poller) and takes the sample raw. A sample
@@ -27,9 +27,9 @@ from std_srvs.srv import SetBool
 
 from amb_controller import laws
 
-from .. import interface as I
-from ..cdr import CdrError, Vector3StampedEncoder, decode_joint_state
-from ..frames import phase_lag_deg
+from ..hil import interface as I
+from ..hil.cdr import CdrError, Vector3StampedEncoder, decode_joint_state
+from ..model.frames import phase_lag_deg
 from .node_cli import Usage
 from .parameters import NodeParam, NodeParameters
 from .poller import Poller

@@ -25,14 +25,14 @@ from pathlib import Path
 
 import yaml
 
-from .. import interface as I
+from ..hil import interface as I
 from . import dds_profile
 from ..bag import STORAGES, BagError
-from ..cli_options import warn
-from ..exitcodes import CONTROLLER_LOST, FAILED
+from ..cli.options import warn
+from ..cli.exitcodes import CONTROLLER_LOST, FAILED
 from ..params import Config, ParameterError
-from ..simulator import controller_label
-from ..runners import MODES
+from ..sim.simulator import controller_label
+from ..hil.runners import MODES
 
 STOP_WAIT = 10.0     # s to wait for a process to end after SIGINT before SIGKILL
 POLL = 0.2           # s between looks at the processes
@@ -41,7 +41,7 @@ _RUNS = itertools.count()
 
 
 class ExperimentError(RuntimeError):
-    """An experiment could not run or ended badly; ``code`` is the exit code (amb_plant.exitcodes)."""
+    """An experiment could not run or ended badly; ``code`` is the exit code (amb_plant.cli.exitcodes)."""
 
     def __init__(self, message: str, code: int = FAILED):
         super().__init__(message)

@@ -1,12 +1,12 @@
-"""The plant node's amb/command intake: each raw message the port takes, decoded (amb_plant.cdr), judged by the
+"""The plant node's amb/command intake: each raw message the port takes, decoded (amb_plant.hil.cdr), judged by the
 run's command protocol and recorded as received (rejected ones included, at their stamp's time, or at the
 current tick's when the stamp is of no sample published; an undecodable one is not). Undecodable, rejected
 and duplicate commands are counted and warned about at the 1st, 10th, 100th and 1000th."""
 
 from __future__ import annotations
 
-from .. import interface as I
-from ..cdr import CdrError, decode_vector3_stamped
+from ..hil import interface as I
+from ..hil.cdr import CdrError, decode_vector3_stamped
 
 WARN_AT = (1, 10, 100, 1000)   # the counts at which a bad command is logged
 

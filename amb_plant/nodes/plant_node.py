@@ -1,9 +1,9 @@
 """The plant node: a lifecycle node running amb_plant.Plant at a fixed logical rate, its sensors, shocks
 and contact over ROS 2.
 
-Topics, types and units: amb_plant.interface (and docs/ros.md's interface contract). The pieces, each
-testable without DDS: a run (amb_plant.plant_run: plant, record, command protocol, sensor model, tick
-timing), its sync mode's runner (amb_plant.runners: lockstep, realtime, internal) and the port that
+Topics, types and units: amb_plant.hil.interface (and docs/ros.md's interface contract). The pieces, each
+testable without DDS: a run (amb_plant.hil.plant_run: plant, record, command protocol, sensor model, tick
+timing), its sync mode's runner (amb_plant.hil.runners: lockstep, realtime, internal) and the port that
 publishes and receives for it (ros_port: pre-serialized CDR), the recorder (recorder: a writer process),
 and the loop that serves services without an executor (poller). The node's own parameters, its services,
 its amb/command intake and its reports (/diagnostics in slack-sized steps, the summary) are plant_params,
@@ -28,14 +28,14 @@ from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackRet
 from rclpy.serialization import serialize_message
 from std_msgs.msg import String
 
-from .. import interface as I
-from .. import messages
+from ..hil import interface as I
+from ..hil import messages
 from ..bag import bag_topic
-from ..plant_run import PlantRun
-from ..runners import Settings, build
-from ..simulator import compiled_pid, controller_label
-from ..tick_probe import TickProbe
-from ..timing import Thresholds
+from ..hil.plant_run import PlantRun
+from ..hil.runners import Settings, build
+from ..sim.simulator import compiled_pid, controller_label
+from ..hil.tick_probe import TickProbe
+from ..hil.timing import Thresholds
 from .parameters import NodeParameters
 from .plant_commands import CommandIntake
 from .plant_params import OWN, REALTIME_DECIMATION, USAGE

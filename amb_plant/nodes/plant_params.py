@@ -3,10 +3,10 @@ docs/ros.md table and `amb experiment` read them from here."""
 
 from __future__ import annotations
 
-from .. import interface as I
-from ..commands import POLICIES, REJECTED_SHARE_MAX
-from ..runners import MODES
-from ..timing import Thresholds
+from ..hil import interface as I
+from ..hil.commands import POLICIES, REJECTED_SHARE_MAX
+from ..hil.runners import MODES
+from ..hil.timing import Thresholds
 from .node_cli import Usage
 from .parameters import NodeParam
 
@@ -61,7 +61,7 @@ OWN = (
               "SCHED_FIFO at this priority if the OS permits, so that a busy controller on their CPU does not hold "
               "them up while the loop waits for them (0: do not)", lo=0, hi=99),
     NodeParam("probe_path", "", "", "realtime: write each tick's lateness and the wall time of the loop's calls "
-              "to this .npz at the end of the run (amb_plant.tick_probe; empty = do not)"),
+              "to this .npz at the end of the run (amb_plant.hil.tick_probe; empty = do not)"),
     NodeParam("bag", "", "", "record every plant and controller topic to this rosbag2 directory (empty = do not); "
               "after ~/reset the next run goes to the first free <bag>_1, <bag>_2, ...", read_only=True),
     NodeParam("bag_storage", "mcap", "", "rosbag2 storage of the recording", choices=("mcap", "sqlite3"),

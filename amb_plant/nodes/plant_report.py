@@ -1,4 +1,4 @@
-"""What the plant node reports about its run: /diagnostics (one level and line from amb_plant.health, with
+"""What the plant node reports about its run: /diagnostics (one level and line from amb_plant.hil.health, with
 the run's values) every ``diagnostics_period``, the interference check before it, both as a job of short
 steps that fit between two real-time ticks; and at the run's end a final /diagnostics, which in realtime
 carries the run's timing and its verdict (timing.RUN_KEYS) and is written to the bag before it closes, and
@@ -10,10 +10,10 @@ import time
 
 import json
 
-from .. import interface as I
-from ..commands import rejection_warning
-from ..health import health
-from ..timing import RUN_KEYS, VERDICT_LEVEL, assess
+from ..hil import interface as I
+from ..hil.commands import rejection_warning
+from ..hil.health import health
+from ..hil.timing import RUN_KEYS, VERDICT_LEVEL, assess
 from .runtime import LEVELS, Diagnostics, write_summary
 
 CHECK_EVERY = 5       # diagnostics periods between interference checks while ticking

@@ -6,10 +6,10 @@ from __future__ import annotations
 from rclpy.lifecycle import TransitionCallbackReturn
 from std_srvs.srv import SetBool, Trigger
 
-from .. import interface as I
-from ..jsonio import dumps
+from ..hil import interface as I
+from ..cli.jsonio import dumps
 from ..params import ParameterError
-from ..preflight import check as preflight
+from ..params.preflight import check as preflight
 
 
 class PlantServices:

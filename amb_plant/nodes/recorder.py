@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import os
 
-from .. import interface as I
+from ..hil import interface as I
 from ..bag import BagError, bag_topic
 from ..bag.pipe import BagPipe
 

@@ -1,8 +1,8 @@
-"""The plant node's Port (amb_plant.runners.port) over rclpy: per-tick messages as pre-serialized CDR.
+"""The plant node's Port (amb_plant.hil.runners.port) over rclpy: per-tick messages as pre-serialized CDR.
 
-Every per-tick message is encoded by amb_plant.cdr from the fields amb_plant.messages gives, published
+Every per-tick message is encoded by amb_plant.hil.cdr from the fields amb_plant.hil.messages gives, published
 as bytes (4 us instead of 14 us for a message object) and handed to the bag recorder as the same
-bytes. Commands are taken raw and decoded (amb_plant.cdr); an undecodable one is rejected and counted.
+bytes. Commands are taken raw and decoded (amb_plant.hil.cdr); an undecodable one is rejected and counted.
 /clock, amb/state and amb/flash_temperature go out every ``clock``, ``state`` and ``flash`` ticks
 (``Decimation``); amb/contact once per window the runner gathers (runners.window).
 """
@@ -16,10 +16,10 @@ from rclpy.qos import qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState, Temperature
 
-from .. import interface as I
-from .. import layout as L
-from .. import messages
-from ..cdr import ClockEncoder, JointStateEncoder, TemperatureEncoder, Vector3StampedEncoder
+from ..hil import interface as I
+from ..kernel import layout as L
+from ..hil import messages
+from ..hil.cdr import ClockEncoder, JointStateEncoder, TemperatureEncoder, Vector3StampedEncoder
 from .runtime import COMMAND_IN, RELIABLE, SENSOR_OUT, running
 
 

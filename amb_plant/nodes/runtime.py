@@ -2,7 +2,7 @@
 message, and ``run_node`` (init, run, exit code). It imports no physics, so the controller node starts
 without numba, scipy or rosbags.
 
-Exit codes (amb_plant.exitcodes): 0 the run ended (completed, or interrupted by a signal), 2 bad
+Exit codes (amb_plant.cli.exitcodes): 0 the run ended (completed, or interrupted by a signal), 2 bad
 parameters at start, 3 the run failed (an exception in the run loop, a bag write failure, a diverged
 integration), each reported in one line on stderr.
 """
@@ -23,11 +23,11 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy
 
 from . import dds_profile, node_cli
-from ..cdr import DiagnosticsEncoder
-from ..cli_options import error
-from ..exitcodes import BAD_INPUT, FAILED, OK
-from ..interface import DIAGNOSTICS
-from ..jsonio import dumps
+from ..hil.cdr import DiagnosticsEncoder
+from ..cli.options import error
+from ..cli.exitcodes import BAD_INPUT, FAILED, OK
+from ..hil.interface import DIAGNOSTICS
+from ..cli.jsonio import dumps
 from ..params import ParameterError
 
 RELIABLE = QoSProfile(depth=1000, reliability=QoSReliabilityPolicy.RELIABLE)

@@ -5,10 +5,10 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ..cli_options import add_common, config_overrides, config_path, warn
-from ..events import DIVERGED
-from ..exitcodes import INTERRUPTED, OK
-from ..jsonio import dumps
+from ..cli.options import add_common, config_overrides, config_path, warn
+from ..model.events import DIVERGED
+from ..cli.exitcodes import INTERRUPTED, OK
+from ..cli.jsonio import dumps
 from ..params import Config, read_yaml
 from .runs import INVALID
 from .store import SAMPLES

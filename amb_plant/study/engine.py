@@ -26,7 +26,7 @@ from typing import Any
 
 from tqdm import tqdm
 
-from ..jsonio import dumps
+from ..cli.jsonio import dumps
 from ..params import Config
 from . import design, figures, runs
 from .runs import Item, run_batch, warm_up

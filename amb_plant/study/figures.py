@@ -4,7 +4,7 @@ Two axes: maps over (first axis, second axis), colour the probability, cells hat
 95 % interval is wider than stats.WIDE, ticks at the grid's values. One axis: the probability against it
 with its interval as a band. No axis: one bar per event with its interval. A study of one deterministic
 run per cell (nothing varied, one sample) is drawn as an outcome map instead: each cell coloured by its
-outcome. The peak-force quantile panels share one colour scale. Built without pyplot (amb_plant.plots).
+outcome. The peak-force quantile panels share one colour scale. Built without pyplot (amb_plant.sim.plots).
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from .spec import StudySpec, label
-from ..events import OUTCOMES
+from ..model.events import OUTCOMES
 from .stats import EVENTS, QUANTILES, STATOR, WIDE, grid_of
 
 
@@ -63,7 +63,7 @@ def _panels(spec: StudySpec, cells: list[dict[str, Any]], values: list[tuple[str
             path: Path, cbar: str, vmax: float | None, note: str = "", marks: Sequence[Mark] = ()) -> None:
     """values: (title, value(cell), interval(cell) -> (low, high) or None, colour map) per panel; marks: points
     drawn as white rings on the maps (two axes only)."""
-    from ..plots import save, subplots
+    from ..sim.plots import save, subplots
 
     n = len(values)
     cols = min(n, 3)
@@ -158,7 +158,7 @@ def outcome_figure(spec: StudySpec, cells: list[dict[str, Any]], path: Path, mar
     from matplotlib.colors import ListedColormap
     from matplotlib.patches import Patch
 
-    from ..plots import save, subplots
+    from ..sim.plots import save, subplots
 
     colours = ListedColormap([f"C{i}" for i in range(len(OUTCOMES))])
     def index(c):

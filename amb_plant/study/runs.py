@@ -26,7 +26,7 @@ Item = tuple[int, int, dict[str, float]]  # (cell, sample index, inputs)
 
 def run_batch(base: Config, items: Sequence[Item]) -> list[dict[str, Any]]:
     """Run every item from ``base`` with its inputs; one row per item, in order."""
-    from ..simulator import simulate
+    from ..sim.simulator import simulate
 
     rows = []
     for cell, index, values in items:
@@ -42,7 +42,7 @@ def run_batch(base: Config, items: Sequence[Item]) -> list[dict[str, Any]]:
 
 def warm_up() -> None:
     """Load the compiled kernel (numba's cache, or a compile) so that no sample pays for it."""
-    from ..simulator import simulate
+    from ..sim.simulator import simulate
 
     simulate(Config({"sim.duration": 1e-3, "sim.window": 1e-3}))
 

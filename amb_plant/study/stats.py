@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 from scipy.stats import binomtest
 
-from ..events import DIVERGED, OUTCOMES
+from ..model.events import DIVERGED, OUTCOMES
 from .runs import INVALID
 from .spec import StudySpec
 

@@ -13,7 +13,7 @@ import json
 from pathlib import Path
 from typing import Any, TextIO
 
-from ..jsonio import dumps
+from ..cli.jsonio import dumps
 from ..params import Config
 from .spec import StudyError, StudySpec
 

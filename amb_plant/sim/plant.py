@@ -12,14 +12,14 @@ from typing import NamedTuple
 
 import numpy as np
 
-from . import kernel as K
-from . import layout as L
-from . import messages as M
-from . import substeps as S
-from .bearings import MODELS
-from .contact import hertz_of
-from .magnetic import linearise
-from .params import Config
+from ..kernel import tick as K
+from ..kernel import layout as L
+from ..hil import messages as M
+from ..kernel import substeps as S
+from ..model.bearings import MODELS
+from ..model.contact import hertz_of
+from ..model.magnetic import linearise
+from ..params import Config
 
 G0 = 9.80665  # standard gravity [m/s^2]
 EPISODE_CAPACITY = 100_000

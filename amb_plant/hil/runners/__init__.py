@@ -17,8 +17,8 @@ MODES = ("lockstep", "realtime", "internal")
 
 
 def build(mode: str, run, port: Port, settings: Settings, log: Log, probe=None):
-    """The runner of sync mode ``mode`` (one of MODES) over ``run`` (amb_plant.plant_run.PlantRun); realtime
-    times its ticks' calls into ``probe`` (amb_plant.tick_probe.TickProbe) if given."""
+    """The runner of sync mode ``mode`` (one of MODES) over ``run`` (amb_plant.hil.plant_run.PlantRun); realtime
+    times its ticks' calls into ``probe`` (amb_plant.hil.tick_probe.TickProbe) if given."""
     if mode == "lockstep":
         from .lockstep import Lockstep
         return Lockstep(run, port, settings, log)

@@ -3,10 +3,10 @@
 State vector s [m, m/s]: rotor x, y, vx, vy, then auxiliary bearing x, y, vx, vy (fixed frame, relative
 to the housing), then the rolling model's race angle and speed. Within a tick the control voltages are
 held (zero-order hold) and the state is advanced by classical RK4 substeps of the equations of motion
-(amb_plant.motion, eq 7) in contact_tick, or by free_flight.free_tick where no contact can start within
+(amb_plant.model.motion, eq 7) in contact_tick, or by free_flight.free_tick where no contact can start within
 the tick. The stiff part is the bearing mass: on its mount it is over-damped with time constants 14 and
 36 us, and between contact and mount it rings near 16 kHz, so one explicit step of 100 us is unstable.
-The count (amb_plant.substeps): plant.auto_substeps' static one, |h lambda| <= 1.6 at 100 kN (8 substeps
+The count (amb_plant.kernel.substeps): plant.auto_substeps' static one, |h lambda| <= 1.6 at 100 kN (8 substeps
 of 12.5 us for the case study), for a tick that starts out of contact and for a given sim.substeps; in
 contact, with the automatic count, each tick sizes its own for its force at |h lambda| <= 2.0 (6 in the
 case study's 15 kN rub). Convergence with the substep is tested (test/test_case_study.py).
@@ -32,15 +32,16 @@ from numba import njit
 
 from amb_controller.pid import pid_update as _pid_update_py
 
-from . import bearings, jitcache
-from .layout import (  # the layouts of p, s, the monitor and the record rows
+from ..model import bearings
+from . import jitcache
+from .layout import (
     DT, H_TICK, MON_COUNT, MON_DIVERGED, MON_IN, MON_LAST_END, MON_MAX, MON_PEAK, MON_PEN, MON_SIZE, MON_SLIP_PREV,
     MON_T, MON_TICK_PEAK, N_SUB, OMEGA, PHI, R_B, R_CONTACT, R_FC, R_FPEAK, R_RACE_ANGLE, R_RACE_SPEED, R_T, R_VCX,
     R_VCY, R_VXB, R_VXR, R_VYB, R_VYR, R_XB, R_XR, R_YB, R_YR, RACE_ANGLE, RACE_SPEED, V_0, VXB, VXR, VYB, VYR, XB,
     XR, YB, YR,
 )
 from .free_flight import free_tick, no_contact
-from .motion import derivs, geometry, state_force
+from ..model.motion import derivs, geometry, state_force
 from .substeps import GROWTH, contact_substeps
 
 jitcache.check()   # before anything compiled is loaded (numba loads a cache at the first call)

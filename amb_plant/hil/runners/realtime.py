@@ -13,7 +13,7 @@ wall time anyway, on the critical path (that tick is later by the call it serves
 answered late rather than never. (t0, k0) are taken when ticking starts or resumes, so start-up and pauses
 are not counted as lateness. The controller counts as lost after ``command_timeout`` s of wall time without
 a valid command (commands.CommandProtocol.newest); the policy ``stop`` then ends the run. With a ``probe``
-(amb_plant.tick_probe.TickProbe) each tick's calls are timed.
+(amb_plant.hil.tick_probe.TickProbe) each tick's calls are timed.
 """
 
 from __future__ import annotations

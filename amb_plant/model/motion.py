@@ -4,7 +4,7 @@ State y = (x_r, y_r, vx_r, vy_r, x_b, y_b, vx_b, vy_b) [m, m/s], fixed frame, re
 Forces on the rotor: eq 6 per axis, Hertz contact (eq 3) along the normal n from bearing to rotor
 centre, Coulomb friction mu f_c against the slip velocity of the rotor surface over the bearing at the
 contact point, (v_r - v_b).t + Omega R_r with t = n rotated +90 deg (the bearing model's law,
-amb_plant.bearings), unbalance m_r e Omega^2 at angle Omega t + phi, and the inertial force of a base
+amb_plant.model.bearings), unbalance m_r e Omega^2 at angle Omega t + phi, and the inertial force of a base
 half-sine acceleration pulse. The bearing gets the opposite contact and friction forces, its mount k_b,
 c_b, and its own inertial force. Constants the stages would divide by are kept in p (1 / m_r, 1 / m_b,
 k_m / k_f, A / B): LLVM cannot hoist a division by p out of a loop that writes other arrays.
@@ -18,7 +18,7 @@ from numba import njit
 
 from . import bearings
 from .contact import contact_force, scaled_force
-from .layout import (
+from ..kernel.layout import (
     A_H, A_OVER_B, B_H, C_B, C_M, C_R, ECC, F_SAT, INV_M_B, INV_M_R, K_B, K_F, M_R, OMEGA, PULSE_AX, PULSE_AY,
     PULSE_T, PULSE_T0, R_R, V_0, XB, XR, YB, YR,
 )

@@ -7,15 +7,15 @@ import os
 import sys
 from pathlib import Path
 
-from .analysis import add_parser as add_analyze_parser
-from .bag.reindex import add_parser as add_bag_parser
-from .bag import BagError
-from .cli_options import add_common, config_overrides, config_path, error, warn
+from ..analysis import add_parser as add_analyze_parser
+from ..bag.reindex import add_parser as add_bag_parser
+from ..bag import BagError
+from .options import add_common, config_overrides, config_path, error, warn
 from .exitcodes import COMMANDS_REJECTED, CONTROLLER_LOST, FAILED, INTERRUPTED, OK, TIMING_LOST
 from .jsonio import dumps
-from .params import SCHEMA, Config, ParameterError
-from .study import StudyError
-from .study.cli import add_parser as add_sweep_parser
+from ..params import SCHEMA, Config, ParameterError
+from ..study import StudyError
+from ..study.cli import add_parser as add_sweep_parser
 
 END_CODES = {"completed": OK, "interrupted": INTERRUPTED, "diverged": FAILED}  # amb sim's exit code by summary end
 NODES = ("plant", "controller")
@@ -58,7 +58,7 @@ def _print_table(d: dict) -> None:
 
 def cmd_sim(args) -> int:
     """Run, then write figure and file, print the summary; exit code from its ``end`` (END_CODES)."""
-    from .simulator import pre_run_notes, simulate
+    from ..sim.simulator import pre_run_notes, simulate
 
     cfg = _config(args)
     check_output(args.out, "--out", (".npz", ".csv"))
@@ -86,7 +86,7 @@ def cmd_sim(args) -> int:
 
 
 def cmd_flash(args) -> int:
-    from .thermal import flash_temperature
+    from ..model.thermal import flash_temperature
 
     cfg = _config(args)
     if args.plot:
@@ -95,7 +95,7 @@ def cmd_flash(args) -> int:
         warn(line)
     res = flash_temperature(cfg)
     if args.plot:
-        from .plots import flash_figure, save
+        from ..sim.plots import flash_figure, save
 
         speed = cfg["R_r"] * (cfg["flash.omega_c"] or abs(cfg["Omega"]))
         save(flash_figure([(res.f_c, res.s_over_a, res.temperature_rise_K)],
@@ -111,9 +111,9 @@ def run_node(name: str, ros_args: list[str]) -> int:
     """Run the plant or controller node with ``ros_args`` (everything after the node name, untouched; a
     leading ``--`` is dropped, so ``amb plant -- --ros-args ...`` works too)."""
     if name == "plant":
-        from .nodes.plant_node import main as node_main
+        from ..nodes.plant_node import main as node_main
     else:
-        from .nodes.controller_node import main as node_main
+        from ..nodes.controller_node import main as node_main
     return node_main([f"amb {name}", *ros_args[ros_args[:1] == ["--"]:]])
 
 
@@ -123,8 +123,8 @@ def cmd_node(args) -> int:
 
 def cmd_experiment(args) -> int:
     from .jsonio import dumps
-    from .nodes.experiment import ExperimentError, run_experiment
-    from .preflight import check
+    from ..nodes.experiment import ExperimentError, run_experiment
+    from ..params.preflight import check
 
     cfg = _config(args)
     said = [*cfg.notes, *check(cfg)]   # refused here (exit 2) before any process starts

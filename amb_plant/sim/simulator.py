@@ -1,6 +1,6 @@
 """Headless closed-loop runs: the plant with the PID law in-kernel, or with any Python controller.
 
-The controller reads the displacement through the sensor model (amb_plant.sensor, sensor.* keys); the
+The controller reads the displacement through the sensor model (amb_plant.model.sensor, sensor.* keys); the
 record and the summary hold the true state. The in-kernel PID reads the true displacement, so it runs only
 with an ideal sensor (``compiled_pid``); otherwise the law runs interpreted per tick.
 
@@ -21,13 +21,13 @@ from tqdm import tqdm
 from amb_controller import laws
 from amb_controller.pid import STATE_SIZE, PIDGains
 
-from . import kernel as K
-from . import layout as L
-from .params import Config
+from ..kernel import tick as K
+from ..kernel import layout as L
+from ..params import Config
 from .plant import Plant, Sample
-from .preflight import check
+from ..params.preflight import check
 from .results import RunningRecord, SimResult
-from .sensor import SensorModel
+from ..model.sensor import SensorModel
 
 Controller = Callable[[Sample], "tuple[float, float]"]
 CHUNK = 2000  # ticks per compiled call: keeps Ctrl-C and the progress bar responsive

@@ -1,6 +1,6 @@
 """Auxiliary bearing models: the contact friction law the kernel is built around (``bearing.model``).
 
-The kernel (amb_plant.kernel) computes the normal force f_c (eq 3) and the slip of the rotor surface
+The kernel (amb_plant.kernel.tick) computes the normal force f_c (eq 3) and the slip of the rotor surface
 over the stationary bearing, v = (v_r - v_b).t + Omega R_r, and asks the model two things, compiled and
 inlined (a model costs nothing when it is not chosen):
 
@@ -18,14 +18,14 @@ inlined (a model costs nothing when it is not chosen):
 
 Models, one module each (index = p[layout.MODEL]): ``bush`` (the paper's), ``rolling`` (an inner race
 spun up by the friction). A third model is one module with these functions, one line in each
-dispatcher below, its schema entries (amb_plant.params) and its layout rows (amb_plant.layout).
+dispatcher below, its schema entries (amb_plant.params) and its layout rows (amb_plant.kernel.layout).
 """
 
 from __future__ import annotations
 
 from numba import njit
 
-from ..layout import MODEL
+from ...kernel.layout import MODEL
 from . import bush, rolling
 
 MODELS = ("bush", "rolling")

@@ -1,9 +1,9 @@
 """One run of the plant node, without ROS: what lives from tick 0 until the run ends or is reset.
 
 ``PlantRun`` holds the plant, its running record (the last sim.window of rows), the configured
-velocity shock, shocks queued by the node's service, the command protocol (amb_plant.commands), the
-sensor model (amb_plant.sensor: what the sensor message reports) and, in realtime, the tick timing
-(amb_plant.timing). The mode runners (amb_plant.runners) drive it one tick at a time through
+velocity shock, shocks queued by the node's service, the command protocol (amb_plant.hil.commands), the
+sensor model (amb_plant.model.sensor: what the sensor message reports) and, in realtime, the tick timing
+(amb_plant.hil.timing). The mode runners (amb_plant.hil.runners) drive it one tick at a time through
 ``begin_tick`` / ``end_tick``; the node adds its ROS endpoints around it and reports ``summary()``.
 """
 
@@ -13,16 +13,16 @@ import math
 
 import numpy as np
 
-from . import layout as L
+from ..kernel import layout as L
 from .commands import REJECTED_SHARE_MAX, CommandProtocol, rejection_warning
-from .events import episodes_as_dicts
-from .params import Config
-from .plant import Plant, shock_text
-from .preflight import check as preflight
-from .results import RunningRecord, window_outcome
-from .sensor import SensorModel
-from .simulator import schedule_shock, ticks_of
-from .thermal import MaxRiseTable
+from ..model.events import episodes_as_dicts
+from ..params import Config
+from ..sim.plant import Plant, shock_text
+from ..params.preflight import check as preflight
+from ..sim.results import RunningRecord, window_outcome
+from ..model.sensor import SensorModel
+from ..sim.simulator import schedule_shock, ticks_of
+from ..model.thermal import MaxRiseTable
 from .timing import Thresholds, TickTiming, verdict, verdict_lines
 
 _FLASH_KEYS = ("R_r", "R_b", "l_b", "E_r", "E_b", "nu_r", "nu_b", "K_r", "K_b", "kappa_r", "kappa_b", "mu", "Omega",

@@ -10,8 +10,9 @@ from __future__ import annotations
 import hashlib
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent
-COMPILED_ELSEWHERE = ("layout.py", "../amb_controller/pid.py")  # read or compiled by the kernel, no njit of their own
+ROOT = Path(__file__).resolve().parent.parent   # the package amb_plant
+# read or compiled by the kernel, with no njit of their own
+COMPILED_ELSEWHERE = ("kernel/layout.py", "../amb_controller/pid.py")
 
 
 def compiled_sources() -> tuple[str, ...]:

@@ -126,7 +126,7 @@ SCHEMA: tuple[Param, ...] = (
     P("bearing.friction", 0.1, "", lo=0.0, hi=2.0, doc="Coulomb friction coefficient", symbol="mu"),
     P("bearing.model", "bush", "", kind=str, choices=("bush", "rolling"),
       doc="auxiliary bearing: a non-rotating bush (the paper's), or a rolling-element bearing whose inner race "
-          "the contact friction spins up (amb_plant.bearings)"),
+          "the contact friction spins up (amb_plant.model.bearings)"),
     P("bearing.race_inertia", 2.65e-4, "kg m^2", hi=10.0, symbol="J_i", **_POS,
       doc="rolling: inner race inertia (0.117 kg steel ring of radii 45-50 mm, 10 mm wide)"),
     P("bearing.race_drag_torque", 0.0, "N m", lo=0.0, hi=1e3, symbol="T_0",
@@ -177,10 +177,10 @@ SCHEMA: tuple[Param, ...] = (
     P("sim.duration", 0.6, "s", hi=1e6, doc="simulated time", **_POS),
     P("sim.rate_hz", 10000.0, "Hz", lo=100.0, hi=1e6, doc="logical tick rate (controller sample rate)"),
     P("sim.substeps", 0, "", lo=0, hi=10000,
-      doc="RK4 substeps per tick (0 = automatic, see amb_plant.plant.auto_substeps)", kind=int),
+      doc="RK4 substeps per tick (0 = automatic, see amb_plant.sim.plant.auto_substeps)", kind=int),
     P("sim.window", 0.1, "s", hi=1e6, doc="end window for steady values and the outcome (clamped to sim.duration)",
       **_POS),
-    # displacement sensor (amb_plant.sensor): what the controller reads; amb/state and the summary keep the
+    # displacement sensor (amb_plant.model.sensor): what the controller reads; amb/state and the summary keep the
     # true displacement. Per sample: add the offset, then white noise, then round to the quantum.
     P("sensor.noise", 0.0, "m", lo=0.0, hi=0.01, doc="standard deviation of white sensor noise (0 = none)"),
     P("sensor.quantum", 0.0, "m", lo=0.0, hi=0.01, smallest=1e-12,

@@ -20,11 +20,11 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from . import layout as L
-from .contact import Y_TURN, hertz_of
-from .events import DIVERGED, classify, episodes_as_dicts
-from .frames import SyncVector, synchronous_vector
-from .params import Config
+from ..kernel import layout as L
+from ..model.contact import Y_TURN, hertz_of
+from ..model.events import DIVERGED, classify, episodes_as_dicts
+from ..model.frames import SyncVector, synchronous_vector
+from ..params import Config
 
 ENDS = ("completed", "interrupted", "diverged")
 

@@ -18,7 +18,7 @@ from typing import Iterator, NamedTuple
 
 import numpy as np
 
-from .. import layout as L
+from ...kernel import layout as L
 
 
 class Window(NamedTuple):

@@ -12,7 +12,7 @@ import json
 import math
 from typing import TYPE_CHECKING, Mapping, Sequence
 
-from . import layout as L
+from ..kernel import layout as L
 
 if TYPE_CHECKING:
     import numpy as np

@@ -13,9 +13,9 @@ from __future__ import annotations
 
 import math
 
-from .params import BY_KEY, Config, ParameterError
-from .plant import auto_substeps, mode_rates
-from .substeps import H_LAMBDA
+from . import BY_KEY, Config, ParameterError
+from ..sim.plant import auto_substeps, mode_rates
+from ..kernel.substeps import H_LAMBDA
 
 SUBSTEP_COST_S = 0.55e-6   # wall time per RK4 substep [s] (module doc)
 MAX_SUBSTEPS = int(BY_KEY["sim.substeps"].hi)

@@ -12,7 +12,7 @@ import math
 import numpy as np
 from matplotlib.figure import Figure
 
-from .frames import synchronous_vector, to_rotating
+from ..model.frames import synchronous_vector, to_rotating
 
 MM = 1e3
 DPI = 110  # of saved figures

@@ -16,12 +16,12 @@ import math
 
 from numba import njit
 
-from . import bearings
+from ..model import bearings
 from .layout import (
     C_B, C_R, DT, ECC, K_B, K_F, K_M, M_B, M_R, MON_IN, MON_PEN, MON_T, N_FREE, N_SUB, OMEGA, PHI, PULSE_T, PULSE_T0,
     R_R, VXB, VXR, VYB, VYR, XB, XR, YB, YR,
 )
-from .motion import rotor_accel
+from ..model.motion import rotor_accel
 
 REACH_MARGIN = 1e-3    # share of c_r kept clear by no_contact beyond the bounds of the reach
 

@@ -1,4 +1,4 @@
-"""Lockstep: publish sample k, then wait for the command stamped k (amb_plant.commands).
+"""Lockstep: publish sample k, then wait for the command stamped k (amb_plant.hil.commands).
 
 With controller.delay_samples = 1 the wait overlaps the integration of tick k, which holds the answer
 to sample k - 1, exactly as ``amb sim`` does; with 0 the answer to sample k is held over tick k. The

@@ -12,8 +12,8 @@ import numpy as np
 
 from amb_controller.pid import PIDGains
 
-from .. import layout as L
-from ..simulator import CompiledLoop, law_loop
+from ...kernel import layout as L
+from ...sim.simulator import CompiledLoop, law_loop
 from .port import Log, Port, Settings
 from .window import Windows
 

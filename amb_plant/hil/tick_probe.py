@@ -1,6 +1,6 @@
 """Where a real-time tick's wall time goes, without ROS: per tick, how long each of the loop's calls took.
 
-The realtime runner (amb_plant.runners.realtime) times each tick's calls when it has a ``TickProbe``
+The realtime runner (amb_plant.hil.runners.realtime) times each tick's calls when it has a ``TickProbe``
 (plant node parameter ``probe_path``): the longest single slack call while it waited (``serve``: services,
 parameters, the bag's hand-off), then on the critical path ``sample`` (the sensor message published, and
 /clock), ``drain`` (the commands taken), ``physics`` (the command protocol, the timing bookkeeping and the

@@ -30,7 +30,7 @@ from scipy.integrate import quad
 from scipy.special import k0e
 
 from .contact import half_length, hertz_of
-from .params import Config
+from ..params import Config
 
 
 @dataclass(frozen=True)

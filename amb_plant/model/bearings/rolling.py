@@ -1,4 +1,4 @@
-"""A rolling-element auxiliary bearing: the inner race (amb_plant.race: its law, Karnopp stick state and
+"""A rolling-element auxiliary bearing: the inner race (amb_plant.model.race: its law, Karnopp stick state and
 exact step) spun up by the friction; the slip is v - omega_i R_b.
 
 While the race slides it is advanced once per substep by race.race_step with the force at the substep's
@@ -19,7 +19,7 @@ import math
 
 from numba import njit
 
-from ..layout import (
+from ...kernel.layout import (
     C_D, INV_M_B, INV_M_R, J_I, MON_FRICTION_WORK, MON_SLIP_PREV, MON_STUCK, MU, R_B, RACE_ANGLE, RACE_SPEED, T_0,
 )
 from ..race import drag, race_step

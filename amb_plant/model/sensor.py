@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .params import BY_KEY, Config
+from ..params import BY_KEY, Config
 
 FIELDS = ("noise", "quantum", "offset_x", "offset_y", "seed")
 
