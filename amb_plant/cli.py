@@ -14,7 +14,7 @@ from .cli_options import add_common, config_overrides, config_path, error, warn
 from .exitcodes import CONTROLLER_LOST, FAILED, INTERRUPTED, OK, TIMING_LOST
 from .jsonio import dumps
 from .params import SCHEMA, Config, ParameterError
-from .study import StudyError
+from .study import StudyError, StudyFailed
 from .study.cli import add_parser as add_sweep_parser
 
 END_CODES = {"completed": OK, "interrupted": INTERRUPTED, "diverged": FAILED}  # amb sim's exit code by summary end
@@ -246,6 +246,9 @@ def main(argv: list[str] | None = None) -> int:
     except (ParameterError, BagError, StudyError) as exc:
         error(exc)
         return 2
+    except StudyFailed as exc:
+        error(exc)
+        return FAILED
     except KeyboardInterrupt:
         print("amb: interrupted", file=sys.stderr)
         return 130

@@ -4,7 +4,7 @@ The study (the paper's case study, 0.6 s per run): beta = -180:135:45 deg, mu ~ 
 ~ lognormal(2e8, 0.2), ``--samples`` per cell, Sobol'. Each configuration runs the same samples into its own
 directory through amb_plant.study.engine.execute, the function amb sweep uses: in this process (the
 baseline: batches one after another, no Dask), then on a LocalCluster of 1 and of 2 worker processes as amb
-sweep makes it (engine.client_for). The clock covers the samples (from the first submission to the last row
+sweep makes it (cluster.client_for). The clock covers the samples (from the first submission to the last row
 on disk), not the cluster's start-up nor the figures; every worker has loaded the kernel before it starts.
 Printed: runs/s, and the scaling per worker against the baseline, rate / (workers x baseline rate): 1 is
 linear, the target is >= 0.9 (Dask's per-task overhead <= 10 %). The results of the three must be bit-
@@ -22,7 +22,8 @@ import time
 from pathlib import Path
 
 from amb_plant.params import Config
-from amb_plant.study.engine import auto_batch, client_for, execute, shutdown
+from amb_plant.study.cluster import client_for, shutdown
+from amb_plant.study.engine import auto_batch, execute
 from amb_plant.study.runs import warm_up
 from amb_plant.study.spec import build
 from amb_plant.study.store import Store, read_samples
@@ -30,6 +31,7 @@ from amb_plant.study.store import Store, read_samples
 
 def timed(spec, base, root: Path, client) -> tuple[float, list[dict]]:
     store = Store(root, spec, base)
+    store.begin()
     if client is None:
         warm_up()
     else:
@@ -37,7 +39,7 @@ def timed(spec, base, root: Path, client) -> tuple[float, list[dict]]:
     start = time.perf_counter()
     execute(spec, base, store, client)
     wall = time.perf_counter() - start
-    store.close()
+    store.release()
     return wall, sorted(read_samples(root), key=lambda r: (r["cell"], r["sample"]))
 
 

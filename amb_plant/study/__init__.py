@@ -8,7 +8,8 @@
     result = run_study(spec, Config({}), "out/study", workers=2)   # result.cells: per-cell statistics
 
 Modules: spec (the definition and its validation), design (each sample's inputs), runs (one task),
-engine (Dask, batching, resume), store (the files), stats (Wilson intervals, quantiles), figures.
+engine (batching, resume, Ctrl-C), cluster (Dask), store (the files, locked), stats (Wilson intervals,
+quantiles), figures.
 The face is lazy: importing this package loads neither scipy nor Dask.
 """
 
@@ -16,13 +17,19 @@ from importlib import import_module
 
 
 class StudyError(ValueError):
-    """A study definition, or the study already on disk, is refused (one line naming what and why)."""
+    """A study definition, the study already on disk, or the cluster to run it on is refused before any
+    sample runs (one line naming what and why; exit 2)."""
+
+
+class StudyFailed(RuntimeError):
+    """A study stopped part way for want of a cluster: no worker left, or a task lost for good (one line;
+    what finished is kept, sweep.json says complete: false; exit 3)."""
 
 
 _FACE = {"build": "spec", "StudySpec": "spec", "Distribution": "spec", "run_study": "engine",
          "StudyResult": "engine", "read_samples": "store", "cell_stats": "stats", "wilson": "stats"}
 
-__all__ = sorted([*_FACE, "StudyError"])
+__all__ = sorted([*_FACE, "StudyError", "StudyFailed"])
 
 
 def __getattr__(name: str):

@@ -3,32 +3,35 @@
 By default a ``distributed.LocalCluster`` on this machine (``workers`` processes of one thread, every port
 on 127.0.0.1 and chosen free, no dashboard: bokeh is not installed); ``scheduler`` (or the
 DASK_SCHEDULER_ADDRESS environment variable) runs the same study on an existing cluster, whose workers must
-have amb_plant installed. Every worker loads the compiled kernel once before the first task (runs.warm_up).
+have amb_plant installed (study.cluster: the client, and the loop that survives lost workers). Every worker
+loads the compiled kernel once before the first task (runs.warm_up).
 The local cluster's workers run without Dask's MALLOC_TRIM_THRESHOLD_ (its default 65536 makes glibc map and
 unmap the few MB every run allocates: 13 % slower per run, measured), which suits a worker whose memory does
 not grow, and without Dask's statistical profiler (a thread that takes the GIL from the running task every
 10 ms). Samples go out in batches of ``batch`` (by default about TASK_SECONDS of work each, estimated from
 the duration), so Dask's per-task cost stays small; each finished batch is appended to samples.jsonl before
-the next result is taken. Ctrl-C cancels what is queued and keeps what finished; ``resume`` runs only the
-samples not yet on disk. ``workers=0`` runs the same batches in this process, without Dask (for a debugger,
-and the benchmark's baseline)."""
+the next result is taken. Ctrl-C cancels what is queued and keeps what finished: the first SIGINT stops the
+study and the next ones are ignored until the partial sweep.json and figures are written, then the cluster
+is closed; ``resume`` runs only the samples not yet on disk. ``workers=0`` runs the same batches in this
+process, without Dask (for a debugger, and the benchmark's baseline)."""
 
 from __future__ import annotations
 
-import itertools
-import logging
 import math
-import os
+import signal
+import threading
 from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from tqdm import tqdm
 
+from ..cli_options import warn
 from ..jsonio import dumps
 from ..params import Config
-from . import design, figures, runs
+from . import cluster, design, figures
 from .runs import Item, run_batch, warm_up
 from .spec import StudyError, StudySpec
 from .stats import cell_stats
@@ -38,9 +41,6 @@ TASK_SECONDS = 2.0     # aimed work per task [s]
 RTF_ESTIMATE = 30.0    # headless real-time factor assumed for sizing batches
 MAX_BATCH = 256
 TASKS_PER_WORKER = 16  # at least, when there are enough samples: the last tasks leave little idle time
-TRIM = "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_"
-PROFILE = "distributed.worker.profile.enabled"
-IN_FLIGHT = 3        # tasks queued per worker (the rest are made as these finish: memory stays flat)
 
 
 @dataclass
@@ -80,40 +80,11 @@ def pending(spec: StudySpec, done: set[tuple[int, int]], batch: int) -> Iterator
         yield items
 
 
-def client_for(scheduler: str | None, workers: int | None):
-    """A distributed.Client: on ``scheduler`` (or DASK_SCHEDULER_ADDRESS) if given, else on a new LocalCluster."""
-    from distributed import Client, LocalCluster
-
-    address = scheduler or os.environ.get("DASK_SCHEDULER_ADDRESS")
-    if address:
-        if workers is not None:
-            raise StudyError("--workers sizes the local cluster: not allowed with DASK_SCHEDULER_ADDRESS set")
-        try:
-            return Client(address, timeout=10)
-        except OSError as err:
-            raise StudyError(f"--scheduler {address!r}: cannot connect: {err}") from None
-    import dask
-
-    n = workers or os.cpu_count() or 1
-    with dask.config.set({TRIM: None, PROFILE: False}):  # module doc
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-                               dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR, preload=[runs.__name__])
-    return Client(cluster)
-
-
-def shutdown(client) -> None:
-    """Close a client of client_for and the local cluster it started, if any."""
-    cluster = client.cluster
-    client.close()
-    if cluster is not None:
-        cluster.close()
-
-
 def execute(spec: StudySpec, base: Config, store: Store, client=None, *, batch: int | None = None,
             bar=None) -> None:
     """Run the samples ``store`` does not hold yet and append them to it: as tasks on ``client`` (a
-    distributed.Client), or one batch after another in this process when ``client`` is None. Ctrl-C
-    (KeyboardInterrupt) cancels the queued tasks and propagates; what finished is in ``store``."""
+    distributed.Client; cluster.run_tasks), or one batch after another in this process when ``client`` is None.
+    Ctrl-C (KeyboardInterrupt) cancels the queued tasks and propagates; what finished is in ``store``."""
     remaining = spec.total - len(store.done)
     if not remaining:
         return
@@ -125,27 +96,9 @@ def execute(spec: StudySpec, base: Config, store: Store, client=None, *, batch: 
             if bar is not None:
                 bar.update(len(rows))
         return
-    from distributed import as_completed
-
     n_workers = max(1, len(client.scheduler_info(n_workers=-1)["workers"]))
-    client.run(warm_up)
-    shared = client.scatter(base, broadcast=True)
     tasks = pending(spec, store.done, batch or auto_batch(base, remaining, n_workers))
-    flowing = as_completed(with_results=True, loop=client.loop)
-    for items in itertools.islice(tasks, IN_FLIGHT * n_workers):
-        flowing.add(client.submit(run_batch, shared, items, pure=False))
-    try:
-        for _, rows in flowing:
-            store.append(rows)
-            if bar is not None:
-                bar.update(len(rows))
-            for items in itertools.islice(tasks, 1):
-                flowing.add(client.submit(run_batch, shared, items, pure=False))
-    except BaseException:
-        client.cancel(list(flowing.futures))
-        raise
-    finally:
-        shared.release()
+    cluster.run_tasks(client, base, tasks, n_workers, store, bar)
 
 
 def run_study(spec: StudySpec, base: Config, out: str | Path, *, workers: int | None = None,
@@ -153,7 +106,8 @@ def run_study(spec: StudySpec, base: Config, out: str | Path, *, workers: int | 
               progress: bool = True, client=None, marks: Sequence[figures.Mark] = ()) -> StudyResult:
     """Run (or resume) ``spec`` from ``base`` into ``out`` (module doc); returns when every sample is done or
     on Ctrl-C (``complete`` False). ``workers=0`` runs in this process, without Dask; ``client``: an
-    existing distributed.Client to use (left open); ``marks``: points to mark on the maps (figures.Mark)."""
+    existing distributed.Client to use (left open); ``marks``: points to mark on the maps (figures.Mark).
+    ``out`` is locked from the first check to the last file written (store); the cluster is closed after that."""
     if workers is not None and workers < 0:
         raise StudyError(f"--workers {workers}: allowed an integer >= 0 (0: in this process, without Dask)")
     if batch is not None and batch < 1:
@@ -162,25 +116,63 @@ def run_study(spec: StudySpec, base: Config, out: str | Path, *, workers: int | 
         raise StudyError("--workers sizes the local cluster (0: no cluster): not allowed with --scheduler")
     store = Store(Path(out), spec, base, resume=resume, force=force)
     own = client is None and workers != 0 and len(store.done) < spec.total
-    complete = False
-    bar = tqdm(total=spec.total, initial=len(store.done), unit="run", desc="study", disable=not progress,
-               smoothing=0.05)
+    closing = ""
     try:
-        if own:
-            client = client_for(scheduler, workers)
-        execute(spec, base, store, client, batch=batch, bar=bar)
-        complete = True
-    except KeyboardInterrupt:
-        pass
-    except BaseException:
-        summarize(spec, store.root, store.rows, False, marks)
-        raise
+        with interrupt_once():
+            if own:
+                client = cluster.client_for(scheduler, workers)  # refused before any file is written
+            bar = None
+            try:
+                store.begin()
+                bar = tqdm(total=spec.total, initial=len(store.done), unit="run", desc="study",
+                           disable=not progress, smoothing=0.05)
+                execute(spec, base, store, client, batch=batch, bar=bar)
+                hold_interrupts()
+            except KeyboardInterrupt:  # the next ones are ignored (interrupt_once) until the files are written
+                pass
+            except BaseException:
+                hold_interrupts()
+                summarize(spec, store.root, store.rows, len(store.rows) == spec.total, marks)
+                raise
+            finally:
+                if bar is not None:
+                    bar.close()
+                store.close()
+            hold_interrupts()
+            result = summarize(spec, store.root, store.rows, len(store.rows) == spec.total, marks)
     finally:
-        bar.close()
-        store.close()
+        store.release()
         if own and client is not None:
-            shutdown(client)
-    return summarize(spec, store.root, store.rows, complete, marks)
+            closing = cluster.shutdown(client)
+    if closing:
+        warn(closing)
+    return result
+
+
+@contextmanager
+def interrupt_once() -> Iterator[None]:
+    """Within: the first SIGINT raises KeyboardInterrupt and makes the process ignore the next ones, so that a
+    second Ctrl-C cannot cut the writing of the partial result short (in the main thread, where Python
+    delivers signals; elsewhere nothing changes). The previous handler is restored at the end."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def stop(signum, frame):
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGINT, stop)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, signal.default_int_handler if previous is None else previous)
+
+
+def hold_interrupts() -> None:
+    """Ignore SIGINT from here to the end of interrupt_once (main thread only): the files are being written."""
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def summarize(spec: StudySpec, out: Path, rows: list[dict[str, Any]], complete: bool,

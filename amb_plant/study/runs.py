@@ -37,7 +37,7 @@ def warm_up() -> None:
 
 
 def dask_setup(worker) -> None:
-    """Dask's preload hook, run as each local worker starts (engine.client_for): Ctrl-C in a terminal reaches
+    """Dask's preload hook, run as each local worker starts (cluster.client_for): Ctrl-C in a terminal reaches
     every process of the group, and the client stops the workers itself, so they ignore it instead of each
     printing a traceback."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
