@@ -266,7 +266,7 @@ def test_after_a_reset_force_replaces_no_other_bag(tmp_path):
     other = tmp_path / "svc_1"
     other.mkdir()
     (other / "metadata.yaml").write_text("someone else's bag\n")
-    rec = Recorder.for_run(str(tmp_path / "svc"), 1, "mcap", True, False, Log())
+    rec = Recorder.for_run(str(tmp_path / "svc"), 1, "mcap", True, False, Log(), 100)
     try:
         assert rec.path == str(tmp_path / "svc_2")
     finally:

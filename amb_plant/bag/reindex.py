@@ -12,6 +12,7 @@ from typing import NamedTuple
 from rosbags.rosbag2 import Writer
 
 from ..cli_options import error
+from ..dirlock import Busy, DirLock
 from .format import BAG_VERSION, STORAGES, BagError, check_replaceable, one_line
 from .reader import BagReader
 from .unclosed import digest, storage_file
@@ -30,8 +31,9 @@ def reindex(path: str | Path) -> Reindexed:
     """Make the bag directory ``path`` that was not closed (no metadata.yaml) a complete rosbag2 bag:
     its recoverable messages are written, through rosbags' writer, into a new bag of the same storage
     (with its index and metadata.yaml) next to it, which replaces it only once it opens and holds every
-    message read. A bag with a readable metadata.yaml, or one of which no message can be read (a storage
-    file of random bytes, an MCAP cut before its first chunk), is left alone (BagError)."""
+    message read. A bag with a readable metadata.yaml, one of which no message can be read (a storage
+    file of random bytes, an MCAP cut before its first chunk), or one being recorded (it is locked:
+    amb_plant.dirlock) is left alone (BagError)."""
     path = Path(path)
     where = f"bag {str(path)!r}"
     if not path.exists():
@@ -41,6 +43,16 @@ def reindex(path: str | Path) -> Reindexed:
         with BagReader(path):
             pass
         raise BagError(f"{where} is complete (it has metadata.yaml): nothing to reindex")
+    try:
+        lock = DirLock(path)  # held while repairing: no writer starts there meanwhile, --force or not
+    except Busy:
+        raise BagError(f"{where} is being recorded by another process: reindex it once that ends") from None
+    with lock:
+        return _reindex(path, where)
+
+
+def _reindex(path: Path, where: str) -> Reindexed:
+    """reindex's work on the locked bag ``path``."""
     storage = "mcap" if storage_file(path).suffix == ".mcap" else "sqlite3"
     work = path.parent / f".{path.name}.reindex"
     if work.exists():

@@ -19,6 +19,7 @@ from rosbags.interfaces import Qos
 from rosbags.rosbag2 import Writer
 
 from .. import interface as I
+from ..dirlock import DirLock, is_locked
 from .format import (BAG_VERSION, DEFAULT_QOS, STORAGES, TYPESTORE, BagError, check_replaceable, interface_name,
                      one_line, qos, reason)
 
@@ -43,7 +44,8 @@ class BagWriter:
 
     ``path`` is the bag directory; an existing path is refused (``BagError``) unless ``force``, which
     replaces it if it is a rosbag2 bag and refuses anything else (``check_replaceable``). ``storage`` is
-    "mcap" (default) or "sqlite3".
+    "mcap" (default) or "sqlite3". The directory is locked (amb_plant.dirlock) from its creation until
+    ``close()``: a bag being recorded is refused to every other writer, ``force`` or not.
 
     A write that fails (full disk or any other error of the storage) raises ``BagError("bag '<path>'
     write failed: No space left on device")``; later writes raise it again, and ``close()`` still closes
@@ -56,18 +58,28 @@ class BagWriter:
         self.path = Path(path)
         if storage not in STORAGES:
             raise BagError(f"bag {str(self.path)!r}: storage {storage!r} is not one of {', '.join(STORAGES)}")
-        if self.path.exists() or self.path.is_symlink():
-            if not force:
-                raise BagError(f"bag {str(self.path)!r} exists already: not overwriting it without --force")
-            for entry in check_replaceable(self.path):
-                entry.unlink()
-            self.path.rmdir()
         self.storage = storage
-        self._writer = Writer(self.path, version=BAG_VERSION, storage_plugin=STORAGES[storage])
-        try:
-            self._writer.open()
-        except Exception as exc:  # parent missing, permissions, ...
-            raise BagError(f"bag {str(self.path)!r} cannot be created: {one_line(exc)}") from None
+        try:  # the parent's lock makes "refuse a bag being recorded, replace, create, lock" one step
+            folder = Path(os.path.abspath(self.path)).parent  # "." is the working directory, not its own parent
+            folder.mkdir(parents=True, exist_ok=True)
+            parent = DirLock(folder, wait=True)
+        except OSError as exc:
+            raise BagError(f"bag {str(self.path)!r} cannot be created: {reason(exc)}") from None
+        with parent:
+            if self.path.exists() or self.path.is_symlink():
+                if self.path.is_dir() and not self.path.is_symlink() and is_locked(self.path):
+                    raise BagError(f"bag {str(self.path)!r} is being recorded by another process: not touching it")
+                if not force:
+                    raise BagError(f"bag {str(self.path)!r} exists already: not overwriting it without --force")
+                for entry in check_replaceable(self.path):
+                    entry.unlink()
+                self.path.rmdir()
+            self._writer = Writer(self.path, version=BAG_VERSION, storage_plugin=STORAGES[storage])
+            try:
+                self._writer.open()
+                self._lock = DirLock(self.path)  # held until close(): no other writer or --force touches it
+            except Exception as exc:  # permissions, ...
+                raise BagError(f"bag {str(self.path)!r} cannot be created: {one_line(exc)}") from None
         self._connections: dict[str, Any] = {}
         self._lengths: dict[tuple[str, int], int] = {}
         self._closed = False
@@ -139,6 +151,8 @@ class BagWriter:
                 self._writer.abort()
             raise BagError(f"bag {str(self.path)!r} close failed: {reason(exc)}; what was written is "
                            f"recoverable with amb bag reindex {os.fspath(self.path)}") from None
+        finally:
+            self._lock.release()
 
     def __enter__(self) -> "BagWriter":
         return self

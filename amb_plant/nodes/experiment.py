@@ -28,6 +28,7 @@ import yaml
 from .. import interface as I
 from . import dds_profile
 from ..bag import STORAGES, BagError
+from ..dirlock import is_locked
 from ..cli_options import warn
 from ..exitcodes import CONTROLLER_LOST, FAILED
 from ..params import Config, ParameterError
@@ -130,6 +131,8 @@ def run_experiment(cfg: Config, mode: str = "lockstep", plant_params: dict | Non
         bag = Path(bag).resolve()
         if storage not in STORAGES:
             raise ParameterError(f"--storage {storage!r} is not allowed: one of {', '.join(STORAGES)}")
+        if bag.is_dir() and is_locked(bag):   # the plant's writer refuses it too (bag.writer), but later
+            raise BagError(f"bag {str(bag)!r} is being recorded by another process: not touching it")
         if bag.exists() and not force:
             raise BagError(f"bag {str(bag)!r} exists already: not overwriting it without --force")
         if not bag.parent.is_dir():

@@ -163,7 +163,7 @@ class PlantNode(LifecycleNode):
         v = self.params.values
         if v["bag"]:
             self.recorder = Recorder.for_run(v["bag"], self.runs, v["bag_storage"], v["bag_force"],
-                                             self.mode == "realtime", self.get_logger())
+                                             self.mode == "realtime", self.get_logger(), v["bag_max_runs"])
             self.port.recorder = self.recorder
             self.runs += 1
 

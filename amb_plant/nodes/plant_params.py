@@ -63,4 +63,6 @@ OWN = (
               read_only=True),
     NodeParam("bag_force", False, "", "overwrite an existing bag at `bag` (not at the names taken after ~/reset)",
               read_only=True),
+    NodeParam("bag_max_runs", 100, "runs", "most runs one plant records (each ~/reset, and each configure after "
+              "cleanup, starts a bag of its own): a ~/reset beyond it is refused", lo=1, hi=10**6, read_only=True),
 )

@@ -10,6 +10,7 @@ from .. import interface as I
 from ..jsonio import dumps
 from ..params import ParameterError
 from ..preflight import check as preflight
+from .recorder import Recorder
 
 
 class PlantServices:
@@ -56,6 +57,10 @@ class PlantServices:
             preflight(self.node.params.config)
         except ParameterError as exc:
             return self.refuse(response, f"not reset: {exc}")
+        v = self.node.params.values
+        full = v["bag"] and Recorder.limit(v["bag"], self.node.runs, v["bag_max_runs"])
+        if full:
+            return self.refuse(response, f"not reset: {full}")
         self.node.reset_requested = True
         response.success = True
         waits = "; the run starts once a controller is connected" if self.node.mode != "internal" else ""

@@ -15,6 +15,7 @@ import os
 from .. import interface as I
 from ..bag import BagError, bag_topic
 from ..bag.pipe import BagPipe
+from ..params import ParameterError
 
 RECORDED = (I.SENSOR, I.COMMAND, I.CONTACT, I.STATE, I.FLASH, I.CONFIG, I.CLOCK, I.SYNCHRONOUS, I.HARMONIC,
             I.DIAGNOSTICS)
@@ -32,11 +33,16 @@ class Recorder:
         self.dropped_reported = 0
 
     @classmethod
-    def for_run(cls, base: str, run: int, storage: str, force: bool, realtime: bool, log) -> "Recorder | None":
+    def for_run(cls, base: str, run: int, storage: str, force: bool, realtime: bool, log,
+                max_runs: int) -> "Recorder | None":
         """The bag of run ``run`` (0, 1, ... after each ~/reset): ``base``, then the first free name from
         ``base_<run>`` on (``base_1``, ``base_2``, ... skipping any that exist). ``force`` applies to ``base``
         alone, the bag the user named, so a reset never replaces another bag. At the first run a BagError
-        stops the node (bad input); after a reset the plant runs on unrecorded."""
+        stops the node (bad input); after a reset the plant runs on unrecorded. A ParameterError from run
+        ``max_runs`` on (``limit``: ~/reset refuses before that, a configure after cleanup fails with it)."""
+        full = cls.limit(base, run, max_runs)
+        if full:
+            raise ParameterError(full)
         path, n = base, run
         if run:
             while os.path.lexists(f"{base}_{n}"):
@@ -51,6 +57,15 @@ class Recorder:
             return None
         log.info(f"recording to {path} ({storage})")
         return rec
+
+    @staticmethod
+    def limit(base: str, runs: int, max_runs: int) -> str:
+        """Why a plant that has recorded ``runs`` runs to ``base`` (and its ``_N`` siblings) may record no more
+        ("" if it may): ``max_runs`` (the ``bag_max_runs`` parameter) bounds the bags one plant makes."""
+        if runs < max_runs:
+            return ""
+        return (f"bag_max_runs = {max_runs}: this plant has recorded {runs} run(s) to {base} (and {base}_N), "
+                "no further one (start another plant, or give a larger bag_max_runs)")
 
     def close_reporting(self, log) -> str:
         """Close, reporting (not raising) a failure to finish the bag; returns it ("" if none). What was
