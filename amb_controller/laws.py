@@ -17,6 +17,7 @@ from importlib import import_module
 LAWS: dict[str, str] = {
     "pid": "amb_controller.law:AMBController.from_config",
     "off": "amb_controller.off:AmplifiersOff.from_config",
+    "recovery": "amb_controller.recovery:RecoveryLaw.from_config",
 }
 NAMES: tuple[str, ...] = tuple(LAWS)
 

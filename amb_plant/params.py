@@ -142,8 +142,8 @@ SCHEMA: tuple[Param, ...] = (
     P("amb.bias_voltage", 10.0, "V", hi=1e4, doc="reference voltage V_0 (|V_c| is clamped to it)", **_POS),
     # controller law by name (amb_controller.laws); the PID (amb_controller.pid) acts on displacement in
     # metres and outputs V_c in volts
-    P("controller.law", "pid", "", doc="controller law: pid (PID + optional harmonic compensation) or off "
-      "(amplifiers off, V_c = 0)", kind=str, choices=LAW_NAMES),
+    P("controller.law", "pid", "", doc="controller law: pid (PID + optional harmonic compensation), off "
+      "(amplifiers off, V_c = 0) or recovery (pid plus touchdown detection and recovery)", kind=str, choices=LAW_NAMES),
     P("controller.kp", 24796.5, "V/m", lo=0.0, hi=1e9, doc="proportional gain"),
     P("controller.ki", 1.0e5, "V/(m s)", lo=0.0, hi=1e12, doc="integral gain"),
     P("controller.kd", 18.251, "V s/m", lo=0.0, hi=1e6, doc="derivative gain"),
@@ -157,6 +157,21 @@ SCHEMA: tuple[Param, ...] = (
     P("controller.harmonic_limit", 5.0, "V", lo=0.0, hi=1e4, doc="bound on the harmonic voltage amplitude |u|"),
     P("controller.harmonic_period", 0, "samples", lo=0, hi=10**6,
       doc="samples per adaptation step (0 = one revolution)", kind=int),
+    # touchdown recovery (amb_controller.recovery, controller.law=recovery): detection when |z| > c_r + margin
+    # for recovery_samples samples; PID retuned to recovery_kp and recovery_kd until the rotor has
+    # stayed within c_r / 2 for recovery_dwell, then blended back to the nominal gains over recovery_ramp
+    P("controller.recovery_margin", 5.0e-6, "m", lo=0.0, hi=0.01,
+      doc="recovery: detection radius beyond the auxiliary bearing clearance c_r (covers sensor noise)"),
+    P("controller.recovery_samples", 2, "samples", lo=1, hi=10**4, kind=int,
+      doc="recovery: consecutive samples beyond c_r + margin that mean contact"),
+    P("controller.recovery_kp", 23390.8, "V/m", lo=0.0, hi=1e9,
+      doc="recovery: proportional gain while recovering (default: design_pd for 1 MN/m, 10 kN s/m)"),
+    P("controller.recovery_kd", 130.742, "V s/m", lo=0.0, hi=1e6,
+      doc="recovery: derivative gain while recovering (the damping that brakes the whirl at the wall)"),
+    P("controller.recovery_dwell", 0.02, "s", lo=0.0, hi=100.0,
+      doc="recovery: time within c_r / 2 of the centre before the hand-back to the nominal gains"),
+    P("controller.recovery_ramp", 0.1, "s", lo=0.0, hi=100.0,
+      doc="recovery: duration of the linear blend from the recovery gains back to the nominal ones"),
     # initial conditions, eq 8
     P("initial.x_r", -5.0e-4, "m", lo=-0.1, hi=0.1, doc="initial rotor x displacement", symbol="x_r0"),
     P("initial.y_r", 0.0, "m", lo=-0.1, hi=0.1, doc="initial rotor y displacement", symbol="y_r0"),

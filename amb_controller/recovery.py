@@ -1,0 +1,158 @@
+"""Touchdown recovery: the nominal law (PID, harmonic optional) plus contact detection and a damped hand-back.
+
+The law uses only what a real controller has: the two displacement samples, its own sample count and
+design constants (rotor mass, AMB constants, the auxiliary bearing's clearance c_r, its gains). It
+never reads the plant's contact force or state.
+
+Detection: the rotor cannot be farther than c_r from the centre without touching the auxiliary bearing,
+so ``detect_samples`` consecutive samples with |z| > c_r + margin mean contact (the margin covers sensor
+noise and offset). A rotor levitating without contact never triggers it.
+
+Recovery: the PID is retuned, bumplessly (its state kept), to the recovery gains recovery_kp, recovery_kd
+(designed with design.design_pd like the nominal ones, for about the same stiffness and ten times the
+damping). In a synchronous forward rub the
+geometric centre slides round the wall at the spin speed, 0.5 m/s; the wall supplies the centripetal
+force m Omega^2 r (10 kN and more) that no AMB of a few kN can take over, but a damping force -c v acts
+tangentially, against the whirl, where the AMB has its full capacity. With c ~ 1e4 N s/m (ten times the
+nominal) the whirl is braked within a few revolutions, the rotor leaves the wall with its mass centre
+nearly at rest and the AMB centres it (docs/recovery.md).
+
+Hand-back: once the rotor has stayed within c_r/2 of the centre for ``dwell`` seconds the gains are
+blended linearly back to the nominal ones over ``ramp`` seconds; a new contact during the ramp returns
+to the recovery gains at once.
+
+States (``status()["state"]``): ``nominal`` (no contact seen), ``contact detected`` (recovery gains,
+waiting for the rotor to be centred), ``recovering`` (gains ramping back), ``recovered`` (nominal gains
+again after a contact; a new contact is detected as before).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+from .law import AMBController
+from .pid import PIDGains
+
+NOMINAL, DETECTED, RECOVERING, RECOVERED = "nominal", "contact detected", "recovering", "recovered"
+STATES = (NOMINAL, DETECTED, RECOVERING, RECOVERED)
+
+
+def recovery_gains(cfg) -> PIDGains:
+    """The nominal PID gains with kp, kd replaced by controller.recovery_kp, controller.recovery_kd."""
+    return replace(PIDGains.from_config(cfg), kp=cfg["controller.recovery_kp"], kd=cfg["controller.recovery_kd"])
+
+
+def _blend(a: PIDGains, b: PIDGains, w: float) -> PIDGains:
+    """(1 - w) a + w b, gain by gain."""
+    return PIDGains(*((1.0 - w) * p + w * q for p, q in zip(a.vector(), b.vector(), strict=True)))
+
+
+class RecoveryLaw:
+    """``step(x, y, angle) -> (V_cx, V_cy)`` [V]: the nominal law with touchdown detection and recovery
+    (module doc); ``status()`` reports the state and its times [s from the law's first sample]."""
+
+    label = "recovery"
+
+    def __init__(self, nominal: AMBController, recovery: PIDGains, c_r: float, *, margin: float,
+                 detect_samples: int, dwell: float, ramp: float):
+        self.law = nominal
+        self.harmonic = nominal.harmonic
+        self._configure(nominal.pid.gains, recovery, c_r, margin, detect_samples, dwell, ramp)
+        self.reset()
+
+    @classmethod
+    def from_config(cls, cfg) -> "RecoveryLaw":
+        return cls(AMBController.from_config(cfg), recovery_gains(cfg), cfg["c_r"],
+                   **cls._settings(cfg))
+
+    @staticmethod
+    def _settings(cfg) -> dict:
+        return dict(margin=cfg["controller.recovery_margin"], detect_samples=cfg["controller.recovery_samples"],
+                    dwell=cfg["controller.recovery_dwell"], ramp=cfg["controller.recovery_ramp"])
+
+    def _configure(self, nominal: PIDGains, recovery: PIDGains, c_r: float, margin: float,
+                   detect_samples: int, dwell: float, ramp: float) -> None:
+        self.nominal_gains, self.recovery_gains = nominal, recovery
+        self.c_r = c_r
+        self._detect_r2 = (c_r + margin) ** 2
+        self._centred_r2 = (0.5 * c_r) ** 2
+        self.detect_samples = max(1, int(detect_samples))
+        dt = nominal.dt
+        self._dwell_n = max(1, round(dwell / dt))
+        self._ramp_n = max(1, round(ramp / dt))
+        self.dt = dt
+
+    def reset(self) -> None:
+        self.law.reset()
+        self.law.pid.retune(self.nominal_gains)
+        self.state = NOMINAL
+        self.k = 0                      # samples taken
+        self._beyond = 0                # consecutive samples beyond c_r + margin
+        self._inside = 0                # consecutive samples within c_r / 2
+        self._ramp_k = 0
+        self.detections = 0
+        self.first_detected_s = math.nan
+        self.detected_s = math.nan      # latest detection
+        self.recovered_s = math.nan     # latest entry into ``recovered``
+
+    def retune(self, cfg) -> None:
+        """New nominal gains, harmonic and recovery settings from ``cfg`` at the next sample; state kept."""
+        self.law.retune(cfg)
+        nominal = self.law.pid.gains
+        self._configure(nominal, recovery_gains(cfg), cfg["c_r"], **self._settings(cfg))
+        self._apply()
+
+    def _apply(self) -> None:
+        if self.state == DETECTED:
+            g = self.recovery_gains
+        elif self.state == RECOVERING:
+            g = _blend(self.recovery_gains, self.nominal_gains, self._ramp_k / self._ramp_n)
+        else:
+            g = self.nominal_gains
+        self.law.pid.retune(g)
+
+    def _enter(self, state: str) -> None:
+        self.state = state
+        t = self.k * self.dt
+        if state == DETECTED:
+            self.detections += 1
+            self.detected_s = t
+            if math.isnan(self.first_detected_s):
+                self.first_detected_s = t
+            self._inside = 0
+        elif state == RECOVERING:
+            self._ramp_k = 0
+        elif state == RECOVERED:
+            self.recovered_s = t
+        self._apply()
+
+    def _observe(self, x: float, y: float) -> None:
+        r2 = x * x + y * y
+        self._beyond = self._beyond + 1 if r2 > self._detect_r2 else 0
+        self._inside = self._inside + 1 if r2 < self._centred_r2 else 0
+        if self._beyond >= self.detect_samples and self.state != DETECTED:
+            self._enter(DETECTED)
+        elif self.state == DETECTED and self._inside >= self._dwell_n:
+            self._enter(RECOVERING)
+        elif self.state == RECOVERING:
+            self._ramp_k += 1
+            if self._ramp_k >= self._ramp_n:
+                self._enter(RECOVERED)
+            else:
+                self._apply()
+
+    def step(self, x: float, y: float, angle: float) -> tuple[float, float]:
+        self._observe(x, y)
+        self.k += 1
+        return self.law.step(x, y, angle)
+
+    def __call__(self, sample) -> tuple[float, float]:
+        return self.step(sample.x, sample.y, sample.spin_angle)
+
+    def status(self) -> dict:
+        """State, detections and times [s] (NaN until they happen), the gains in use."""
+        g = self.law.pid.gains
+        return {"state": self.state, "detections": self.detections,
+                "first_contact_detected_s": self.first_detected_s, "contact_detected_s": self.detected_s,
+                "recovered_s": self.recovered_s, "kp": g.kp, "kd": g.kd}
