@@ -17,6 +17,10 @@ tangentially, against the whirl, where the AMB has its full capacity. With c ~ 1
 nominal) the whirl is braked within a few revolutions, the rotor leaves the wall with its mass centre
 nearly at rest and the AMB centres it (docs/recovery.md).
 
+Synchronous-harmonic compensation, when configured, runs only in ``nominal`` and ``recovered``: in
+contact the response's phase is off by more than 90 deg and the compensator would drive harder contact
+(harmonic module doc); its voltage is held, not applied, while recovering.
+
 Hand-back: once the rotor has stayed within c_r/2 of the centre for ``dwell`` seconds the gains are
 blended linearly back to the nominal ones over ``ramp`` seconds; a new contact during the ramp returns
 to the recovery gains at once.
@@ -58,6 +62,7 @@ class RecoveryLaw:
                  detect_samples: int, dwell: float, ramp: float):
         self.law = nominal
         self.harmonic = nominal.harmonic
+        self._harmonic_on = nominal.harmonic.enabled
         self._configure(nominal.pid.gains, recovery, c_r, margin, detect_samples, dwell, ramp)
         self.reset()
 
@@ -99,6 +104,7 @@ class RecoveryLaw:
     def retune(self, cfg) -> None:
         """New nominal gains, harmonic and recovery settings from ``cfg`` at the next sample; state kept."""
         self.law.retune(cfg)
+        self._harmonic_on = self.harmonic.enabled
         nominal = self.law.pid.gains
         self._configure(nominal, recovery_gains(cfg), cfg["c_r"], **self._settings(cfg))
         self._apply()
@@ -111,6 +117,7 @@ class RecoveryLaw:
         else:
             g = self.nominal_gains
         self.law.pid.retune(g)
+        self.harmonic.enabled = self._harmonic_on and self.state in (NOMINAL, RECOVERED)
 
     def _enter(self, state: str) -> None:
         self.state = state

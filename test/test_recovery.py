@@ -1,0 +1,132 @@
+"""controller.law=recovery: detection, recovery and hand-back, checked against the record, not against the
+law's own view: the first contact is the plant's episode table, recovered is read off the true orbit and
+contact column, and a run that never touches must leave the law in ``nominal``."""
+
+import cmath
+import math
+
+import numpy as np
+import pytest
+
+from amb_controller import laws
+from amb_controller.design import dynamic_stiffness, synchronous_response
+from amb_controller.pid import PIDGains
+from amb_controller.recovery import DETECTED, NOMINAL, RECOVERED, RECOVERING, RecoveryLaw
+from amb_plant import Config, simulate
+from amb_plant.magnetic import linearise
+from amb_plant.params import BY_KEY
+
+STRONG = "config/strong_amb.yaml"
+REVOLUTIONS_5 = 5 * 2 * math.pi / 1000.0      # 31.4 ms at 1000 rad/s
+
+
+def recovered_from_record(r, c_r: float) -> float:
+    """The first record time from which the rotor never touches again and stays within c_r / 2 of the
+    centre to the end of the run (NaN if it ends touching or off centre)."""
+    t, rad = r["t"], np.hypot(r["x_r"], r["y_r"])
+    bad = (r["contact"] > 0) | (rad > c_r / 2)
+    if bad[-1]:
+        return math.nan
+    idx = np.flatnonzero(bad)
+    return float(t[idx[-1] + 1]) if len(idx) else float(t[0])
+
+
+def run(cfg: Config):
+    law = laws.build(cfg)
+    return simulate(cfg, law), law
+
+
+def test_the_recovery_law_is_registered_with_its_parameters():
+    cfg = Config.load(STRONG, ["controller.law=recovery"])
+    assert isinstance(laws.build(cfg), RecoveryLaw)
+    for key, unit in [("controller.recovery_margin", "m"), ("controller.recovery_samples", "samples"),
+                      ("controller.recovery_kp", "V/m"), ("controller.recovery_kd", "V s/m"),
+                      ("controller.recovery_dwell", "s"), ("controller.recovery_ramp", "s")]:
+        assert BY_KEY[key].unit == unit
+
+
+def test_strong_amb_pid_is_the_redesigned_one():
+    """config/strong_amb.yaml: the PID gives the case study's 1 MN/m and 1000 N s/m at 223.6 rad/s on the
+    20 kN AMB, and the recovery gains ten times the damping at the same stiffness."""
+    cfg = Config.load(STRONG)
+    lin = linearise(cfg["c_m"], cfg["amb.k_m"], cfg["amb.k_f"], cfg["amb.bias_voltage"])
+    assert lin.saturation_force == pytest.approx(2e4)
+    g = PIDGains.from_config(cfg)
+    d = dynamic_stiffness(g, lin.k_v, lin.k_s, 223.6, cfg["controller.delay_samples"])
+    assert d.real == pytest.approx(1e6, rel=1e-4) and d.imag / 223.6 == pytest.approx(1e3, rel=1e-3)
+    rec = PIDGains(cfg["controller.recovery_kp"], g.ki, cfg["controller.recovery_kd"], g.derivative_tau, g.dt,
+                   g.u_max, g.integral_limit)
+    d = dynamic_stiffness(rec, lin.k_v, lin.k_s, 223.6, cfg["controller.delay_samples"])
+    assert d.real == pytest.approx(1e6, rel=1e-3) and d.imag / 223.6 == pytest.approx(1e4, rel=1e-3)
+
+
+def test_case_study_rub_is_detected_and_recovered_with_the_strong_amb():
+    """The nominal PID leaves the case study (beta +135 deg, V 0.2 m/s) in a forward rub on this AMB; the
+    recovery law detects the contact within 5 revolutions of the plant's first contact and the record shows
+    the rotor free and within c_r / 2 for good within 0.5 s of the detection."""
+    nominal = simulate(Config.load(STRONG, ["sim.duration=0.6"]))
+    assert nominal.summary()["outcome"] == "forward rub"
+    cfg = Config.load(STRONG, ["controller.law=recovery", "sim.duration=0.6"])
+    r, law = run(cfg)
+    first_contact = r.episode_list()[0]["start_s"]
+    st = law.status()
+    assert first_contact <= st["first_contact_detected_s"] <= first_contact + REVOLUTIONS_5
+    t_rec = recovered_from_record(r, cfg["c_r"])
+    assert t_rec - st["first_contact_detected_s"] <= 0.5
+    assert r.summary()["outcome"] == "free"
+    assert st["state"] == RECOVERED and st["recovered_s"] <= 0.6
+    # the hand-back brought the nominal gains back
+    assert (st["kp"], st["kd"]) == (cfg["controller.kp"], cfg["controller.kd"])
+
+
+def free_orbit_start(cfg: Config) -> Config:
+    """Levitating on the linear unbalance orbit of the nominal gains: no transient, no contact."""
+    lin = linearise(cfg["c_m"], cfg["amb.k_m"], cfg["amb.k_f"], cfg["amb.bias_voltage"])
+    D = dynamic_stiffness(PIDGains.from_config(cfg), lin.k_v, lin.k_s, cfg["Omega"], cfg["controller.delay_samples"])
+    X = synchronous_response(cfg["m_r"], cfg["e"], cfg["Omega"], cfg["phi"], D)
+    return cfg.with_values({"x_r0": X.real, "y_r0": X.imag, "V": abs(X) * cfg["Omega"],
+                            "beta": math.degrees(cmath.phase(1j * X))})
+
+
+@pytest.mark.parametrize("shock", [[], ["shock.kind=velocity", "shock.time=0.05", "shock.speed=0.05",
+                                        "shock.beta_deg=30"]])
+def test_no_trigger_without_contact(shock):
+    """Levitating without a shock, or with a small velocity shock that does not reach the auxiliary bearing
+    (the record has no contact), the law never leaves ``nominal``."""
+    cfg = free_orbit_start(Config.load(STRONG, ["controller.law=recovery", "sim.duration=0.3"] + shock))
+    r, law = run(cfg)
+    assert r.summary()["contact_episodes"] == 0
+    assert float(np.max(np.hypot(r["x_r"], r["y_r"]))) < cfg["c_r"]
+    assert law.status()["state"] == NOMINAL and law.status()["detections"] == 0
+
+
+def test_states_and_bumpless_hand_back():
+    """Driven by hand: one sample beyond c_r + margin is not contact (recovery_samples = 2), two are; the
+    dwell within c_r / 2 starts the ramp, halfway through it the gains are the mean, and the PID's
+    integral carries across every retune."""
+    cfg = Config.load(STRONG, ["controller.law=recovery", "controller.recovery_dwell=0.001",
+                               "controller.recovery_ramp=0.002"])
+    law = RecoveryLaw.from_config(cfg)
+    out = cfg["c_r"] + 2 * cfg["controller.recovery_margin"]
+    law.step(out, 0.0, 0.0)
+    assert law.state == NOMINAL
+    law.step(0.0, 0.0, 0.0)
+    law.step(out, 0.0, 0.0)
+    law.step(out, 0.0, 0.0)
+    assert law.state == DETECTED and law.status()["kd"] == cfg["controller.recovery_kd"]
+    integral = law.law.pid._sx[0]
+    assert integral != 0.0
+    for _ in range(10):                      # 1 ms dwell at 10 kHz
+        law.step(0.0, 0.0, 0.0)
+    assert law.state == RECOVERING
+    assert law.law.pid._sx[0] == integral    # zero error: the integral is where the retunes left it
+    for _ in range(10):
+        law.step(0.0, 0.0, 0.0)
+    kd = law.status()["kd"]
+    assert kd == pytest.approx(0.5 * (cfg["controller.kd"] + cfg["controller.recovery_kd"]))
+    for _ in range(10):
+        law.step(0.0, 0.0, 0.0)
+    assert law.state == RECOVERED and law.status()["kd"] == cfg["controller.kd"]
+    law.step(out, 0.0, 0.0)
+    law.step(out, 0.0, 0.0)
+    assert law.state == DETECTED and law.status()["detections"] == 2
