@@ -59,11 +59,11 @@ class RecoveryLaw:
     label = "recovery"
 
     def __init__(self, nominal: AMBController, recovery: PIDGains, c_r: float, *, margin: float,
-                 detect_samples: int, dwell: float, ramp: float):
+                 detect_samples: int, dwell: float, hold: float, ramp: float):
         self.law = nominal
         self.harmonic = nominal.harmonic
         self._harmonic_on = nominal.harmonic.enabled
-        self._configure(nominal.pid.gains, recovery, c_r, margin, detect_samples, dwell, ramp)
+        self._configure(nominal.pid.gains, recovery, c_r, margin, detect_samples, dwell, hold, ramp)
         self.reset()
 
     @classmethod
@@ -74,10 +74,11 @@ class RecoveryLaw:
     @staticmethod
     def _settings(cfg) -> dict:
         return dict(margin=cfg["controller.recovery_margin"], detect_samples=cfg["controller.recovery_samples"],
-                    dwell=cfg["controller.recovery_dwell"], ramp=cfg["controller.recovery_ramp"])
+                    dwell=cfg["controller.recovery_dwell"], hold=cfg["controller.recovery_hold"],
+                    ramp=cfg["controller.recovery_ramp"])
 
     def _configure(self, nominal: PIDGains, recovery: PIDGains, c_r: float, margin: float,
-                   detect_samples: int, dwell: float, ramp: float) -> None:
+                   detect_samples: int, dwell: float, hold: float, ramp: float) -> None:
         self.nominal_gains, self.recovery_gains = nominal, recovery
         self.c_r = c_r
         self._detect_r2 = (c_r + margin) ** 2
@@ -85,6 +86,7 @@ class RecoveryLaw:
         self.detect_samples = max(1, int(detect_samples))
         dt = nominal.dt
         self._dwell_n = max(1, round(dwell / dt))
+        self._hold_n = max(1, round(hold / dt)) if hold > 0.0 else 0
         self._ramp_n = max(1, round(ramp / dt))
         self.dt = dt
 
@@ -96,6 +98,7 @@ class RecoveryLaw:
         self._beyond = 0                # consecutive samples beyond c_r + margin
         self._inside = 0                # consecutive samples within c_r / 2
         self._ramp_k = 0
+        self._held = 0                  # samples at the recovery gains since the latest detection
         self.detections = 0
         self.first_detected_s = math.nan
         self.detected_s = math.nan      # latest detection
@@ -128,6 +131,7 @@ class RecoveryLaw:
             if math.isnan(self.first_detected_s):
                 self.first_detected_s = t
             self._inside = 0
+            self._held = 0
         elif state == RECOVERING:
             self._ramp_k = 0
         elif state == RECOVERED:
@@ -140,8 +144,10 @@ class RecoveryLaw:
         self._inside = self._inside + 1 if r2 < self._centred_r2 else 0
         if self._beyond >= self.detect_samples and self.state != DETECTED:
             self._enter(DETECTED)
-        elif self.state == DETECTED and self._inside >= self._dwell_n:
-            self._enter(RECOVERING)
+        elif self.state == DETECTED:
+            self._held += 1
+            if self._inside >= self._dwell_n or self._held == self._hold_n:
+                self._enter(RECOVERING)
         elif self.state == RECOVERING:
             self._ramp_k += 1
             if self._ramp_k >= self._ramp_n:

@@ -170,6 +170,9 @@ SCHEMA: tuple[Param, ...] = (
       doc="recovery: derivative gain while recovering (the damping that brakes the whirl at the wall)"),
     P("controller.recovery_dwell", 0.02, "s", lo=0.0, hi=100.0,
       doc="recovery: time within c_r / 2 of the centre before the hand-back to the nominal gains"),
+    P("controller.recovery_hold", 0.05, "s", lo=0.0, hi=100.0,
+      doc="recovery: longest time at the recovery gains after a detection before the hand-back starts "
+          "(0 = until the dwell)"),
     P("controller.recovery_ramp", 0.1, "s", lo=0.0, hi=100.0,
       doc="recovery: duration of the linear blend from the recovery gains back to the nominal ones"),
     # initial conditions, eq 8
