@@ -130,3 +130,19 @@ def test_states_and_bumpless_hand_back():
     law.step(out, 0.0, 0.0)
     law.step(out, 0.0, 0.0)
     assert law.state == DETECTED and law.status()["detections"] == 2
+
+
+def test_hold_ends_the_recovery_gains_when_the_rotor_is_not_centred():
+    """A rotor off the wall but outside c_r / 2 never completes the dwell: the hand-back starts after
+    recovery_hold at the recovery gains."""
+    cfg = Config.load(STRONG, ["controller.law=recovery", "controller.recovery_hold=0.003"])
+    law = RecoveryLaw.from_config(cfg)
+    out, between = cfg["c_r"] * 1.05, cfg["c_r"] * 0.75
+    law.step(out, 0.0, 0.0)
+    law.step(out, 0.0, 0.0)
+    assert law.state == DETECTED
+    for _ in range(29):
+        law.step(between, 0.0, 0.0)
+    assert law.state == DETECTED
+    law.step(between, 0.0, 0.0)
+    assert law.state == RECOVERING
