@@ -1,0 +1,188 @@
+"""Reproduce docs/recovery.md's measured tables (headless, one process; minutes per table).
+
+    .venv/bin/python docs/recovery_study.py uncertain --seed 2026 --samples 20 --V 0.2
+    .venv/bin/python docs/recovery_study.py capacity --fsat 3000,5000,7500,10000,20000 --samples 20
+    .venv/bin/python docs/recovery_study.py false-triggers --runs 500 --seed 11 --vmax 0.12
+
+Each sample runs under the nominal PID and under controller.law=recovery with the same inputs. "recovered"
+(strict) is read off the record: from some time within 0.5 s of the law's detection the rotor never touches
+again and |z| < c_r/2 to the end; "orbit centre" uses z averaged over one revolution instead of z.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from amb_controller import laws  # noqa: E402
+from amb_controller.design import design_pd, dynamic_stiffness, synchronous_response  # noqa: E402
+from amb_controller.pid import PIDGains  # noqa: E402
+from amb_plant import Config, simulate  # noqa: E402
+from amb_plant.magnetic import linearise  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+STRONG = ROOT / "config" / "strong_amb.yaml"
+CASE = ROOT / "config" / "case_study.yaml"
+RUB = ("forward rub", "bouncing")
+
+
+def recovered_time(r, c_r: float, centre: bool = False) -> float:
+    t, con = r["t"], r["contact"] > 0
+    x, y = r["x_r"], r["y_r"]
+    n = 63
+    if centre:
+        k = np.ones(n) / n
+        x, y = np.convolve(x, k, mode="same"), np.convolve(y, k, mode="same")
+    bad = con | (np.hypot(x, y) > c_r / 2)
+    if centre:
+        bad[-n // 2:] = bad[-n // 2 - 1]
+    if bad[-1]:
+        return math.nan
+    idx = np.flatnonzero(bad)
+    return float(t[idx[-1] + 1]) if len(idx) else float(t[0])
+
+
+def one(cfg: Config) -> dict:
+    law = laws.build(cfg)
+    r = simulate(cfg, law)
+    s, eps = r.summary(), r.episode_list()
+    st = law.status() if hasattr(law, "status") else {}
+    det = st.get("first_contact_detected_s", math.nan)
+    out = dict(outcome=s["outcome"], peak=s["peak_contact_force_N"], detected=det, state=st.get("state"),
+               first_contact=eps[0]["start_s"] if eps else math.nan)
+    for key, centre in (("strict", False), ("centre", True)):
+        t = recovered_time(r, cfg["c_r"], centre)
+        out[key] = (not math.isnan(t)) and t - det <= 0.5
+        out[key + "_s"] = t - det
+    return out
+
+
+def pair(base: Path, over: list[str]) -> tuple[dict, dict]:
+    return (one(Config.load(base, over + ["controller.law=pid"])),
+            one(Config.load(base, over + ["controller.law=recovery"])))
+
+
+def wilson(k: int, n: int, z: float = 1.959964) -> tuple[float, float]:
+    if n == 0:
+        return math.nan, math.nan
+    p, d = k / n, 1 + z * z / n
+    c, h = (p + z * z / (2 * n)) / d, z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / d
+    return max(0.0, c - h), min(1.0, c + h)
+
+
+def draw(rng, km: float, kf: float) -> list[str]:
+    """The uncertain inputs of config/touchdown_study.yaml, the AMB's about (km, kf)."""
+    return [f"bearing.friction={rng.uniform(0.05, 0.3)}",
+            f"bearing.stiffness={2e8 * math.exp(0.2 * rng.standard_normal())}",
+            f"bearing.damping={1e4 * math.exp(0.3 * rng.standard_normal())}",
+            f"rotor.eccentricity={0.2e-3 + 0.02e-3 * rng.standard_normal()}",
+            f"amb.k_m={km * math.exp(0.1 * rng.standard_normal())}",
+            f"amb.k_f={kf * math.exp(0.3 * rng.standard_normal())}"]
+
+
+def tally(pairs) -> str:
+    sel = [rc for n, rc in pairs if n["outcome"] in RUB]
+    whirl = [rc for n, rc in pairs if n["outcome"] == "backward whirl"]
+    k, kc = sum(rc["strict"] for rc in sel), sum(rc["centre"] for rc in sel)
+    kw = sum(rc["outcome"] != "backward whirl" for rc in whirl)
+    (lo, hi), (clo, chi) = wilson(k, len(sel)), wilson(kc, len(sel))
+    return (f"| {len(sel)} | {k} | {lo:.3f}-{hi:.3f} | {kc} | {clo:.3f}-{chi:.3f} | {len(whirl)} | {kw} |")
+
+
+HEADER = ("| cell | nominal rub/bouncing | recovered (strict) | Wilson 95% | recovered (orbit centre) | Wilson 95% | "
+          "nominal whirls | whirls prevented |\n|---|---|---|---|---|---|---|---|")
+
+
+def uncertain(a) -> None:
+    rng = np.random.default_rng(a.seed)
+    base, km, kf = (CASE, 1.28e-6, 1.28e-9) if a.case_amb else (STRONG, 1.28e-5, 6.4e-10)
+    print(HEADER)
+    everything = []
+    for V in a.V:
+        for beta in range(-180, 166, 15):
+            pairs = [pair(base, [f"initial.speed={V}", f"initial.beta_deg={beta}", f"sim.duration={a.duration}"]
+                          + draw(rng, km, kf)) for _ in range(a.samples)]
+            everything += pairs
+            print(f"| V {V} beta {beta:+d} " + tally(pairs), flush=True)
+    print("| all " + tally(everything))
+    lat = [rc["detected"] - rc["first_contact"] for _, rc in everything if not math.isnan(rc["detected"])]
+    print(f"detection latency max {max(lat) * 1e3:.2f} ms" if lat else "no detection")
+
+
+def capacity(a) -> None:
+    kf = a.kf
+    print(HEADER)
+    for fsat in a.fsat:
+        km = fsat * kf
+        lin = linearise(8e-4, km, kf, 10.0)
+        ki = 1e4 * 800 / lin.k_v
+        kw = dict(k_v=lin.k_v, k_s=lin.k_s, ki=ki, derivative_tau=5e-5, dt=1e-4, u_max=10.0, integral_limit=5.0,
+                  delay=1)
+        g, gr = design_pd(1e6, 1e3, 223.6, **kw), design_pd(1e6, a.damping, 223.6, **kw)
+        over = [f"amb.k_m={km}", f"amb.k_f={kf}", f"controller.kp={g.kp}", f"controller.kd={g.kd}",
+                f"controller.ki={ki}", f"controller.recovery_kp={gr.kp}", f"controller.recovery_kd={gr.kd}",
+                f"sim.duration={a.duration}"]
+        rng = np.random.default_rng(7)
+        pairs = [pair(STRONG, over + (draw(rng, km, kf) if i else [])) for i in range(a.samples)]
+        print(f"| F_sat {fsat / 1e3:g} kN " + tally(pairs), flush=True)
+
+
+def free_orbit_start(cfg: Config) -> Config:
+    lin = linearise(cfg["c_m"], cfg["amb.k_m"], cfg["amb.k_f"], cfg["amb.bias_voltage"])
+    D = dynamic_stiffness(PIDGains.from_config(cfg), lin.k_v, lin.k_s, cfg["Omega"], cfg["controller.delay_samples"])
+    X = synchronous_response(cfg["m_r"], cfg["e"], cfg["Omega"], cfg["phi"], D)
+    return cfg.with_values({"x_r0": X.real, "y_r0": X.imag, "V": abs(X) * cfg["Omega"],
+                            "beta": math.degrees(math.atan2(X.real, -X.imag))})
+
+
+def false_triggers(a) -> None:
+    rng = np.random.default_rng(a.seed)
+    never = false = touched = detected = 0
+    for i in range(a.runs):
+        over = ["controller.law=recovery", "sim.duration=0.3", "shock.kind=velocity",
+                f"shock.speed={rng.uniform(0.0, a.vmax)}", f"shock.beta_deg={rng.uniform(-180, 180)}",
+                f"shock.time={rng.uniform(0.02, 0.1)}", f"sensor.noise={rng.uniform(0, 2e-6)}",
+                f"sensor.seed={i + 1000 * a.seed}", f"rotor.eccentricity={0.2e-3 + 0.02e-3 * rng.standard_normal()}"]
+        cfg = free_orbit_start(Config.load(STRONG, over))
+        law = laws.build(cfg)
+        r = simulate(cfg, law)
+        if r.summary()["contact_episodes"] == 0:
+            never += 1
+            false += law.status()["state"] != "nominal"
+        else:
+            touched += 1
+            detected += not math.isnan(law.status()["first_contact_detected_s"])
+    print(f"{a.runs} runs: {never} never touch, false triggers {false}; {touched} touch, {detected} detected")
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = p.add_subparsers(dest="what", required=True)
+    u = sub.add_parser("uncertain")
+    u.add_argument("--seed", type=int, default=2026)
+    u.add_argument("--samples", type=int, default=20)
+    u.add_argument("--V", type=lambda s: [float(v) for v in s.split(",")], default=[0.2])
+    u.add_argument("--duration", type=float, default=1.0)
+    u.add_argument("--case-amb", action="store_true", help="the case study's own 1 kN AMB")
+    c = sub.add_parser("capacity")
+    c.add_argument("--fsat", type=lambda s: [float(v) for v in s.split(",")], default=[5e3, 7.5e3, 1e4, 2e4])
+    c.add_argument("--kf", type=float, default=6.4e-10)
+    c.add_argument("--damping", type=float, default=1e4, help="recovery damping [N s/m]")
+    c.add_argument("--samples", type=int, default=20)
+    c.add_argument("--duration", type=float, default=1.0)
+    f = sub.add_parser("false-triggers")
+    f.add_argument("--runs", type=int, default=500)
+    f.add_argument("--seed", type=int, default=11)
+    f.add_argument("--vmax", type=float, default=0.12)
+    a = p.parse_args()
+    {"uncertain": uncertain, "capacity": capacity, "false-triggers": false_triggers}[a.what](a)
+
+
+if __name__ == "__main__":
+    main()
