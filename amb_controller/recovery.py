@@ -1,8 +1,8 @@
 """Touchdown recovery: the nominal law (PID, harmonic optional) plus contact detection and a damped hand-back.
 
 The law uses only what a real controller has: the two displacement samples, its own sample count and
-design constants (rotor mass, AMB constants, the auxiliary bearing's clearance c_r, its gains). It
-never reads the plant's contact force or state.
+design constants (the auxiliary bearing's clearance c_r, its nominal and recovery gains). It never reads
+the plant's contact force or state.
 
 Detection: the rotor cannot be farther than c_r from the centre without touching the auxiliary bearing,
 so ``detect_samples`` consecutive samples with |z| > c_r + margin mean contact (the margin covers sensor
@@ -10,23 +10,24 @@ noise and offset). A rotor levitating without contact never triggers it.
 
 Recovery: the PID is retuned, bumplessly (its state kept), to the recovery gains recovery_kp, recovery_kd
 (designed with design.design_pd like the nominal ones, for about the same stiffness and ten times the
-damping). In a synchronous forward rub the
-geometric centre slides round the wall at the spin speed, 0.5 m/s; the wall supplies the centripetal
-force m Omega^2 r (10 kN and more) that no AMB of a few kN can take over, but a damping force -c v acts
-tangentially, against the whirl, where the AMB has its full capacity. With c ~ 1e4 N s/m (ten times the
-nominal) the whirl is braked within a few revolutions, the rotor leaves the wall with its mass centre
-nearly at rest and the AMB centres it (docs/recovery.md).
+damping). In a synchronous forward rub the geometric centre slides round the wall at the spin speed,
+0.6 m/s; the wall supplies the centripetal force m Omega^2 r (12 kN) that an AMB cannot take over at the
+wall, but a damping force -c v acts along the tangent, against the whirl. Once it exceeds about
+m e Omega^2 - mu F_c the whirl can no longer stay synchronous: it slips behind the spin, the centripetal
+force and with it the contact force fall, and the rotor leaves the wall within a few revolutions with its
+mass centre slowed (docs/recovery.md: the derivation and the capacity it needs, 7.5 kN and more here).
 
 Synchronous-harmonic compensation, when configured, runs only in ``nominal`` and ``recovered``: in
 contact the response's phase is off by more than 90 deg and the compensator would drive harder contact
 (harmonic module doc); its voltage is held, not applied, while recovering.
 
-Hand-back: once the rotor has stayed within c_r/2 of the centre for ``dwell`` seconds the gains are
-blended linearly back to the nominal ones over ``ramp`` seconds; a new contact during the ramp returns
-to the recovery gains at once.
+Hand-back: once the rotor has stayed within c_r/2 of the centre for ``dwell`` seconds, or after ``hold``
+seconds at the recovery gains (the damping also acts on the free unbalance orbit, c Omega |z_free| ~ 2 kN,
+which saturates a weaker AMB), the gains are blended linearly back to the nominal ones over ``ramp``
+seconds; a new contact during the ramp returns to the recovery gains at once.
 
 States (``status()["state"]``): ``nominal`` (no contact seen), ``contact detected`` (recovery gains,
-waiting for the rotor to be centred), ``recovering`` (gains ramping back), ``recovered`` (nominal gains
+until the dwell or the hold), ``recovering`` (gains ramping back), ``recovered`` (nominal gains
 again after a contact; a new contact is detected as before).
 """
 
