@@ -24,7 +24,7 @@ from amb_controller import laws  # noqa: E402
 from amb_controller.design import design_pd, dynamic_stiffness, synchronous_response  # noqa: E402
 from amb_controller.pid import PIDGains  # noqa: E402
 from amb_plant import Config, simulate  # noqa: E402
-from amb_plant.magnetic import linearise  # noqa: E402
+from amb_plant.model.magnetic import linearise  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 STRONG = ROOT / "config" / "strong_amb.yaml"

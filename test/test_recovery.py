@@ -13,7 +13,7 @@ from amb_controller.design import dynamic_stiffness, synchronous_response
 from amb_controller.pid import PIDGains
 from amb_controller.recovery import DETECTED, NOMINAL, RECOVERED, RECOVERING, RecoveryLaw
 from amb_plant import Config, simulate
-from amb_plant.magnetic import linearise
+from amb_plant.model.magnetic import linearise
 from amb_plant.params import BY_KEY
 
 STRONG = "config/strong_amb.yaml"
