@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from ..cli.options import add_common, config_overrides, config_path, warn
@@ -72,7 +73,7 @@ def cmd_sweep(args) -> int:
     for line in [*base.notes, *spec.notes, *spec.validate(base)]:
         warn(line)
     result = run_study(spec, base, args.out, workers=args.workers, scheduler=args.scheduler, batch=args.batch,
-                       resume=args.resume, force=args.force, progress=not args.json, marks=marks)
+                       resume=args.resume, force=args.force, progress=sys.stderr.isatty() or not args.json, marks=marks)
     totals = {e: sum(c["events"][e]["count"] for c in result.cells) for e in result.cells[0]["events"]}
     totals[INVALID] = sum(c["invalid"] for c in result.cells)
     if totals[DIVERGED]:
