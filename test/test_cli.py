@@ -96,8 +96,7 @@ def test_ctrl_c_keeps_the_summary_and_exits_130(tmp_path):
     first tick on a loaded machine or with the kernel not yet cached, and Ctrl-C then ends amb without a run.
     Harmonic on: the law runs interpreted, 300 s of logical time take about a minute; the sim.substeps warning
     (7 < 8, still stable) is printed just before the run starts."""
-    leader, follower = pty.openpty()
-    fcntl.ioctl(follower, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 120, 0, 0))   # tqdm draws nothing 0 wide
+    leader, follower = _terminal()
     out = tmp_path / "out.json"
     with open(out, "w") as stdout:
         proc = subprocess.Popen([sys.executable, "-m", "amb_plant.cli", "sim", "--json", "--duration", "300",
@@ -267,10 +266,16 @@ def test_output_into_a_closed_pipe_is_not_an_error():
     assert proc.wait(timeout=60) == 0 and "Traceback" not in err
 
 
-def _on_terminal(argv: list[str], stdout_path, env=None, timeout: float = 240) -> tuple[int, bytes]:
-    """Run amb with stderr on a terminal 120 columns wide (tqdm draws nothing 0 wide); (exit code, terminal)."""
+def _terminal() -> tuple[int, int]:
+    """A pseudo-terminal (leader, follower) 120 columns wide: tqdm draws nothing 0 wide."""
     leader, follower = pty.openpty()
     fcntl.ioctl(follower, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 120, 0, 0))
+    return leader, follower
+
+
+def _on_terminal(argv: list[str], stdout_path, env=None, timeout: float = 240) -> tuple[int, bytes]:
+    """Run amb with stderr on a terminal (_terminal); (exit code, what the terminal showed)."""
+    leader, follower = _terminal()
     with open(stdout_path, "w") as stdout:
         proc = subprocess.Popen([sys.executable, "-m", "amb_plant.cli", *argv], stdout=stdout, stderr=follower,
                                 env=env)
