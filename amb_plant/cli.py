@@ -10,6 +10,7 @@ from pathlib import Path
 from .analysis import add_parser as add_analyze_parser
 from .bag.reindex import add_parser as add_bag_parser
 from .bag import BagError
+from .client_cli import add_parsers as add_client_parsers
 from .cli_options import add_common, config_overrides, config_path, error, warn
 from .exitcodes import COMMANDS_REJECTED, CONTROLLER_LOST, FAILED, INTERRUPTED, OK, TIMING_LOST
 from .jsonio import dumps
@@ -244,6 +245,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_bag_parser(sub)
     p = sub.add_parser("params", help="list every parameter, unit and allowed range")
     p.set_defaults(func=cmd_params)
+    add_client_parsers(sub)
     return ap
 
 

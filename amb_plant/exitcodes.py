@@ -6,4 +6,5 @@ FAILED = 3            # the run failed: diverged integration, an exception in th
 CONTROLLER_LOST = 4   # amb experiment: the controller died or stopped answering (unless tolerated)
 TIMING_LOST = 5       # amb experiment: a realtime run's timing verdict is "lost" (timing.verdict; unless tolerated)
 COMMANDS_REJECTED = 6  # amb experiment: commands rejected above rejected_share_max: not the designed loop
+NO_ANSWER = 7         # amb shock, contact, param, watch, ...: no node answered within --timeout (one line)
 INTERRUPTED = 130     # Ctrl-C / SIGTERM / SIGHUP: what was computed is kept
