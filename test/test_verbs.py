@@ -181,7 +181,7 @@ def test_watch_prints_a_line_a_second_and_ends_on_ctrl_c(procs, domain, verb):
             watch.kill()
             watch.wait()
     assert watch.returncode == OK and err == "", err
-    gaps = [b - a for a, b in zip(times[1:], times[2:])]     # the first line comes with the first status
+    gaps = [b - a for a, b in zip(times, times[1:])]
     assert all(0.5 < g < 2.0 for g in gaps), gaps
     for line in lines:
         assert f"{ns}/plant OK running" in line and "ticks/s" in line and "contact no" in line, line

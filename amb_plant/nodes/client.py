@@ -234,7 +234,9 @@ class Session:
                 raise self.no_answer(f"no /diagnostics from {self.name(I.PLANT_NODE)}")
             if now >= due and seen["plant"] is not None:
                 emit(seen["plant"], seen["controller"], seen["contact"], now)
-                due = max(due + period, now)
+                due += period
+                if due <= now:          # the first line, or a pass held up: one period from now
+                    due = now + period
             stop.wait(0.05)
 
 
