@@ -1,4 +1,5 @@
-"""The ``amb`` command: headless simulation, flash temperature, outcome map, ROS 2 nodes and experiments, bags."""
+"""The ``amb`` command: headless simulation, flash temperature, outcome map, ROS 2 nodes and experiments, a running
+node's services and parameters, bags."""
 
 from __future__ import annotations
 

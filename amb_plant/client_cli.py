@@ -95,7 +95,7 @@ def _run(args, work) -> int:
         error(exc)
         return NO_ANSWER
     except Refused as exc:
-        error(f"refused: {exc}")
+        error(exc)
         return BAD_INPUT
     if line is not None:
         print(line)

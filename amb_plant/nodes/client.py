@@ -100,6 +100,9 @@ class Session:
                                                   for n in names)
         return f"nodes there: {shown}" + ("; in another namespace? (--namespace)" if elsewhere else "")
 
+    def refused(self, node: str, reason: str) -> Refused:
+        return Refused(f"{self.name(node)} refused: {reason}")
+
     def no_answer(self, what: str) -> NoAnswer:
         return NoAnswer(f"{what} within {self.timeout:g} s ({self.domain()}): {self.nodes_seen()}")
 
@@ -133,7 +136,7 @@ class Session:
 
         response = self.call(Trigger, f"{I.PLANT_NODE}/{service}", attempts=attempts)
         if not response.success:
-            raise Refused(response.message)
+            raise self.refused(I.PLANT_NODE, response.message)
         return response.message
 
     def contact_state(self) -> str:
@@ -142,7 +145,7 @@ class Session:
 
         response = self.call(Trigger, f"{I.PLANT_NODE}/{I.CONTACT_STATE}")
         if not response.message.startswith("{"):
-            raise Refused(response.message)
+            raise self.refused(I.PLANT_NODE, response.message)
         return response.message
 
     def pause(self, pause: bool) -> str:
@@ -150,7 +153,7 @@ class Session:
 
         response = self.call(SetBool, f"{I.PLANT_NODE}/{I.PAUSE}", SetBool.Request(data=pause))
         if not response.success:
-            raise Refused(response.message)
+            raise self.refused(I.PLANT_NODE, response.message)
         return response.message
 
     # ---------------------------------------------------------------- parameters
@@ -188,7 +191,7 @@ class Session:
                                 SetParameters.Request(parameters=msgs)).results
         reasons = [r.reason or "refused" for r in results if not r.successful]
         if reasons:
-            raise Refused("; ".join(reasons))
+            raise self.refused(node, "; ".join(reasons))
 
     def set_text(self, node: str, key: str, text: str):
         """Set ``key`` from the command line's ``text``, read as the type the parameter has now on the node
