@@ -93,7 +93,7 @@ class Session:
         names = sorted(qualified(ns, n) for n, ns in self.node.get_node_names_and_namespaces()
                        if not n.startswith("_amb_cli_"))
         if not names:
-            return "no node is running there"
+            return "no node seen there in that time"
         shown = ", ".join(names[:6]) + (f" and {len(names) - 6} more" if len(names) > 6 else "")
         ours = {self.name(I.PLANT_NODE), self.name(I.CONTROLLER_NODE)}
         elsewhere = not ours & set(names) and any(n.rsplit("/", 1)[-1] in (I.PLANT_NODE, I.CONTROLLER_NODE)
