@@ -223,7 +223,7 @@ class Session:
         plant_name = self.name(I.PLANT_NODE) + I.PLANT_STATUS
         controller_name = self.name(I.CONTROLLER_NODE) + ": controller"
         seen: dict = {"plant": None, "controller": None, "contact": None}
-        due = time.monotonic() + period
+        due, lines = time.monotonic() + period, 0
         while not stop.is_set():
             now = time.monotonic()
             for msg in takes(diagnostics):
@@ -237,9 +237,10 @@ class Session:
                 raise self.no_answer(f"no /diagnostics from {self.name(I.PLANT_NODE)}")
             if now >= due and seen["plant"] is not None:
                 emit(seen["plant"], seen["controller"], seen["contact"], now)
+                lines += 1
                 due += period
-                if due <= now:          # the first line, or a pass held up: one period from now
-                    due = now + period
+                if lines == 1 or due <= now:    # the first line (whenever the first status came), or a
+                    due = now + period          # pass held up: the next one period from now
             stop.wait(0.05)
 
 
