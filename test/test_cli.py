@@ -317,3 +317,13 @@ def test_experiment_shows_progress_on_a_terminal_with_json(tmp_path, domain):
     assert code == 0, terminal.decode(errors="replace")
     assert re.search(rb"experiment: +\d+%.*s logical \[.*<.*ticks/s\]", terminal), terminal.decode(errors="replace")
     assert strict_json((tmp_path / "out.json").read_text())["ticks"] == 3000
+
+
+def test_the_amb_command_starts_without_loading_the_heavy_libraries():
+    """`amb params` and the verbs against a running node start at once: building the parser loads neither
+    numba, scipy, rosbags, matplotlib nor rclpy (each is loaded by the command that needs it)."""
+    code = ("import sys; from amb_plant.cli.main import build_parser; build_parser(); "
+            "heavy = ('numba', 'scipy', 'rosbags', 'matplotlib', 'rclpy', 'dask'); "
+            "print(sorted(m for m in heavy if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60, check=True)
+    assert out.stdout.split() == ["[]"]

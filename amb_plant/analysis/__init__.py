@@ -5,11 +5,19 @@
 - ``bag_analysis``: one bag read and analysed (``analyze_bag`` -> ``BagAnalysis``);
 - ``report``: many bags into figures 2-5, ``summary.json`` and ``report.md`` (``analyze``);
 - ``cli``: ``amb analyze`` (``add_parser``).
+
+The face is lazy: importing this package (or its cli, for ``amb``'s parser) loads neither scipy nor rosbags.
 """
 
-from .bag_analysis import BagAnalysis, analyze_bag
-from .cli import add_parser
-from .report import analyze
-from .stream import TRACE_POINTS, TouchdownStream
+from importlib import import_module
 
-__all__ = ["TRACE_POINTS", "BagAnalysis", "TouchdownStream", "add_parser", "analyze", "analyze_bag"]
+_FACE = {"BagAnalysis": "bag_analysis", "analyze_bag": "bag_analysis", "add_parser": "cli", "analyze": "report",
+         "TRACE_POINTS": "stream", "TouchdownStream": "stream"}
+
+__all__ = sorted(_FACE)
+
+
+def __getattr__(name: str):
+    if name in _FACE:
+        return getattr(import_module(f".{_FACE[name]}", __name__), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -24,21 +24,18 @@ from ..model.sensor import SensorModel
 from ..hil.timing import RUN_KEYS, verdict_lines
 from .stream import TRACE_POINTS, TouchdownStream
 
-TOPIC_KEYS = {"contact": I.CONTACT, "state": I.STATE, "config": I.CONFIG, "sensor": I.SENSOR,
-              "diagnostics": I.DIAGNOSTICS}
-
-
 def parse_topics(items: Iterable[str] | Mapping[str, str] | None) -> dict[str, str]:
-    """Topic names by key (TOPIC_KEYS), defaults from interface.py; ``KEY=NAME`` strings or a mapping
+    """Topic names by key (I.ANALYSIS_TOPICS), defaults from interface.py; ``KEY=NAME`` strings or a mapping
     override them. Unknown keys raise ParameterError."""
-    topics = dict(TOPIC_KEYS)
+    topics = dict(I.ANALYSIS_TOPICS)
     if items is None:
         return topics
     pairs = items.items() if isinstance(items, Mapping) else [s.partition("=")[::2] for s in items]
     for key, name in pairs:
         key = key.strip()
-        if key not in TOPIC_KEYS or not name:
-            raise ParameterError(f"--topics {key}={name}: allowed KEY=NAME with KEY one of {', '.join(TOPIC_KEYS)}")
+        if key not in I.ANALYSIS_TOPICS or not name:
+            raise ParameterError(f"--topics {key}={name}: allowed KEY=NAME with KEY one of "
+                                 f"{', '.join(I.ANALYSIS_TOPICS)}")
         topics[key] = name.strip()
     return topics
 

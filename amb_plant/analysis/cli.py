@@ -7,14 +7,15 @@ import json
 import sys
 from pathlib import Path
 
-from ..bag import BagError
 from ..cli.options import config_path, error, warn
+from ..hil.interface import ANALYSIS_TOPICS
 from ..params import Config, ParameterError
-from .bag_analysis import TOPIC_KEYS
-from .report import analyze
 
 
 def cmd_analyze(args) -> int:
+    from ..bag import BagError
+    from .report import analyze
+
     try:
         fallback = Config.load(config_path(args))
         result = analyze(args.bags, args.out, cfg=fallback, topics=args.topics or None,
@@ -55,8 +56,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, default=Path("out/analysis"), help="output directory (default out/analysis)")
     p.add_argument("--json", action="store_true", help="print the combined JSON instead of a table")
     p.add_argument("--topics", nargs="+", action="extend", metavar="KEY=NAME",
-                   help=f"topic names for {', '.join(TOPIC_KEYS)} (defaults {', '.join(TOPIC_KEYS.values())}); "
-                        "repeatable")
+                   help=f"topic names for {', '.join(ANALYSIS_TOPICS)} "
+                        f"(defaults {', '.join(ANALYSIS_TOPICS.values())}); repeatable")
     p.add_argument("--config", type=Path,
                    help="parameters for bags without amb/config (default config/case_study.yaml)")
     p.add_argument("--set", action="append", metavar="KEY=VALUE",

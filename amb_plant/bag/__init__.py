@@ -7,13 +7,23 @@
 - ``reindex``: making such a bag complete (``amb bag reindex``);
 - ``result_bag``: typestore messages from plain values, and ``write_result_bag`` (a headless run as the
   plant node publishes it);
-- ``pipe``: ``BagPipe``, a bag written by a child process, so that a real-time loop only copies bytes.
+- ``pipe``: ``BagPipe``, a bag written by a child process, so that a real-time loop only copies bytes;
+- ``cli``: ``amb bag`` (``add_parser``).
+
+The face is lazy: importing this package (or its cli, for ``amb``'s parser) does not load rosbags.
 """
 
-from .format import STORAGES, TYPESTORE, BagError, bag_topic
-from .reader import BagMessage, BagReader, TopicInfo, read_bag
-from .result_bag import config_message, joint_state, stamp_of, vector3_stamped, write_result_bag
-from .writer import BagWriter
+from importlib import import_module
 
-__all__ = ["STORAGES", "TYPESTORE", "BagError", "BagMessage", "BagReader", "BagWriter", "TopicInfo",
-           "bag_topic", "config_message", "joint_state", "read_bag", "stamp_of", "vector3_stamped", "write_result_bag"]
+_FACE = {"STORAGES": "format", "TYPESTORE": "format", "BagError": "format", "bag_topic": "format",
+         "BagMessage": "reader", "BagReader": "reader", "TopicInfo": "reader", "read_bag": "reader",
+         "config_message": "result_bag", "joint_state": "result_bag", "stamp_of": "result_bag",
+         "vector3_stamped": "result_bag", "write_result_bag": "result_bag", "BagWriter": "writer"}
+
+__all__ = sorted(_FACE)
+
+
+def __getattr__(name: str):
+    if name in _FACE:
+        return getattr(import_module(f".{_FACE[name]}", __name__), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

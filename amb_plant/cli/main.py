@@ -8,9 +8,8 @@ import os
 import sys
 from pathlib import Path
 
-from ..analysis import add_parser as add_analyze_parser
-from ..bag.reindex import add_parser as add_bag_parser
-from ..bag import BagError
+from ..analysis.cli import add_parser as add_analyze_parser
+from ..bag.cli import add_parser as add_bag_parser
 from .verbs import add_parsers as add_client_parsers
 from .options import add_common, config_overrides, config_path, error, warn
 from .exitcodes import COMMANDS_REJECTED, CONTROLLER_LOST, FAILED, INTERRUPTED, OK, TIMING_LOST
@@ -261,7 +260,7 @@ def main(argv: list[str] | None = None) -> int:
         code = args.func(args)
         sys.stdout.flush()         # here, so that a closed pipe is seen below, not at exit
         return code
-    except (ParameterError, BagError, StudyError) as exc:
+    except (ParameterError, StudyError) as exc:
         error(exc)
         return 2
     except StudyFailed as exc:
@@ -273,6 +272,13 @@ def main(argv: list[str] | None = None) -> int:
     except BrokenPipeError:        # `amb params | head`: the reader has what it wanted
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
+    except Exception as exc:
+        from ..bag.format import BagError    # here: rosbags stays unloaded for the commands that need no bag
+
+        if isinstance(exc, BagError):
+            error(exc)
+            return 2
+        raise
 
 
 

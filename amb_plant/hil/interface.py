@@ -58,6 +58,9 @@ MEANING = {
     DIAGNOSTICS: "plant and controller status, about 1 Hz wall time",
 }
 
+# what an analysis of a bag reads, by key (`amb analyze --topics KEY=NAME` renames one)
+ANALYSIS_TOPICS = {"contact": CONTACT, "state": STATE, "config": CONFIG, "sensor": SENSOR, "diagnostics": DIAGNOSTICS}
+
 PLANT_NODE = "plant"
 CONTROLLER_NODE = "controller"
 PLANT_STATUS = ": plant"   # /diagnostics: the plant's status is named "<node's fully qualified name>: plant"

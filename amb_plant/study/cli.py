@@ -11,8 +11,6 @@ from ..model.events import DIVERGED
 from ..cli.exitcodes import INTERRUPTED, OK
 from ..cli.jsonio import dumps
 from ..params import Config, read_yaml
-from .runs import INVALID
-from .store import SAMPLES
 
 DEFAULT_BETA = "-180:165:15"
 
@@ -72,6 +70,9 @@ def cmd_sweep(args) -> int:
     marks = [parse_mark(m, spec) for m in args.mark]
     for line in [*base.notes, *spec.notes, *spec.validate(base)]:
         warn(line)
+    from .runs import INVALID
+    from .store import SAMPLES
+
     result = run_study(spec, base, args.out, workers=args.workers, scheduler=args.scheduler, batch=args.batch,
                        resume=args.resume, force=args.force, progress=sys.stderr.isatty() or not args.json, marks=marks)
     totals = {e: sum(c["events"][e]["count"] for c in result.cells) for e in result.cells[0]["events"]}
