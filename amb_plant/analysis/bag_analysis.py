@@ -25,7 +25,7 @@ from ..hil.timing import RUN_KEYS, verdict_lines
 from .stream import TRACE_POINTS, TouchdownStream
 
 TOPIC_KEYS = {"contact": I.CONTACT, "state": I.STATE, "config": I.CONFIG, "sensor": I.SENSOR,
-              "diagnostics": I.DIAGNOSTICS}
+              "diagnostics": I.DIAGNOSTICS, "law_state": I.LAW_STATE}
 
 
 def parse_topics(items: Iterable[str] | Mapping[str, str] | None) -> dict[str, str]:
@@ -106,7 +106,28 @@ class BagAnalysis:
             "trace_stride_ticks": self.stream.stride,
             "decimation": self.decimation,
             "orbit_from": I.SENSOR if self.stream.orbit_from_sensor else I.STATE,
+            "law_states": [{"t_s": t, "state": st} for t, st in self.law_states],
         }
+
+    @property
+    def law_states(self) -> list[tuple[float, str]]:
+        """The controller law's state changes (t_s [s], state) from amb/law_state ([] if the bag has none)."""
+        return list(self.stream.law_states)
+
+    def plot_recovery(self, path: str | Path | None = None, title: str = ""):
+        """The recovery figure (plots.recovery_figure) from the trace and the recorded law states; saved to
+        ``path`` if given, else returned."""
+        from ..sim.plots import case_text, recovery_figure, save
+
+        c, s = self.cfg, self._summary
+        t, x, y, f = self.trace()
+        fig = recovery_figure(t, x, y, f, self.law_states, omega=c["Omega"], phi=c["phi"], c_r=c["c_r"],
+                              c_m=c["c_m"], title=f"{title or self.name}: {s['recovery_outcome']}\n{case_text(c)}",
+                              events={k: s[k] for k in ("first_contact_s", "contact_detected_s", "recovered_s")})
+        if path is None:
+            return fig
+        save(fig, path)
+        return None
 
     def plot(self, path: str | Path | None = None, title: str = ""):
         """Figure 2/3 panels from the trace; saved to ``path`` (PNG) if given, else returned."""
@@ -198,7 +219,8 @@ def analyze_bag(path: str | Path, cfg: Config | None = None, topics: Mapping[str
                 raise BagError(f"bag {str(path)!r}: {topic} is {bag.topics[topic].msgtype}, expected {msgtype}")
         optional = {}      # the optional topics present with their types
         for key, msgtype in (("sensor", "sensor_msgs/msg/JointState"),
-                             ("diagnostics", "diagnostic_msgs/msg/DiagnosticArray")):
+                             ("diagnostics", "diagnostic_msgs/msg/DiagnosticArray"),
+                             ("law_state", "std_msgs/msg/String")):
             name = found[key]
             if name is not None and bag.topics[name].msgtype == msgtype:
                 optional[key] = name
@@ -216,7 +238,8 @@ def analyze_bag(path: str | Path, cfg: Config | None = None, topics: Mapping[str
         stream = TouchdownStream(run_cfg, trace_points, decimation["contact"], orbit_from_sensor=bool(
             sensor_topic and decimation["state"] > 1 and SensorModel.from_config(run_cfg).ideal))
         diagnostics_topic = optional.get("diagnostics")
-        topics = [t for t in (contact_topic, state_topic, sensor_topic, diagnostics_topic) if t]
+        law_topic = optional.get("law_state")
+        topics = [t for t in (contact_topic, state_topic, sensor_topic, diagnostics_topic, law_topic) if t]
         total = sum(counts[t] for t in topics)
         bar = tqdm(total=total, unit="msg", desc=path.name, disable=not progress, leave=False, mininterval=0.5)
         idx = sensor_idx = None
@@ -232,6 +255,9 @@ def analyze_bag(path: str | Path, cfg: Config | None = None, topics: Mapping[str
                             values = {kv.key: kv.value for kv in status.values}
                             mode = mode or values.get("mode")
                             final = values if "timing" in values else final
+                    continue
+                if topic == law_topic:
+                    _law_state(stream, msg.data, path, topic)
                     continue
                 k = I.tick_of(stamp_of(msg), rate)
                 if topic == sensor_topic:
@@ -280,6 +306,16 @@ def analyze_bag(path: str | Path, cfg: Config | None = None, topics: Mapping[str
                                                                        else {})}
     return BagAnalysis(path, run_cfg, source, {k: v for k, v in found.items() if v}, counts, stream, read, skipped,
                        warnings, timing, decimation)
+
+
+def _law_state(stream: TouchdownStream, text: str, path: Path, topic: str) -> None:
+    """An amb/law_state message (JSON with t_s [s] and state, controller_node) into the stream."""
+    try:
+        values = json.loads(text)
+        stream.law_state(float(values["t_s"]), str(values["state"]))
+    except (ValueError, KeyError, TypeError) as exc:
+        raise BagError(f"bag {str(path)!r}: a {topic} message is not the law state's JSON with t_s and state "
+                       f"({' '.join(str(exc).split())}): {text[:80]!r}") from None
 
 
 def _sensor_index(names, path: Path, topic: str) -> tuple[int, int]:

@@ -30,15 +30,17 @@ def cmd_analyze(args) -> int:
         return 0
     rows = [(name, d["summary"]) for name, d in result["bags"].items()]
     head = ("bag", "outcome", "peak kN", "steady kN", "episodes", "lag deg", "radius mm", "stator ms", "ticks",
-            "timing")
+            "timing", "recovery", "recovered ms")
     table = [head] + [(n, s["outcome"], _num(s["peak_contact_force_N"], 1e-3), _num(s["steady_contact_force_N"], 1e-3),
                        str(s["contact_episodes"]), _num(s["phase_lag_deg"]), _num(s["orbit_radius_m"], 1e3),
                        _num(s["stator_contact_time_s"], 1e3) if s["stator_contact"] else "never",
-                       str(s["ticks"]), s.get("timing") or "n/a") for n, s in rows]
+                       str(s["ticks"]), s.get("timing") or "n/a", s["recovery_outcome"],
+                       _num(s["recovered_s"], 1e3)) for n, s in rows]
     widths = [max(len(r[i]) for r in table) for i in range(len(head))]
     for r in table:
         print("  ".join(c.ljust(w) for c, w in zip(r, widths)).rstrip())
-    print(f"wrote {Path(args.out) / 'report.md'} and {len(result['figures']) + len(rows)} figures")
+    drawn = len(result["figures"]) + len(rows) + sum("recovery_figure" in d for d in result["bags"].values())
+    print(f"wrote {Path(args.out) / 'report.md'} and {drawn} figures")
     return 0
 
 

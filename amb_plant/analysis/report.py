@@ -54,7 +54,8 @@ def analyze(paths: Iterable[str | Path], out_dir: str | Path, cfg: Config | None
     """Analyse bags into ``out_dir``: per bag ``<name>.png`` (figure 2/3 panels) and ``<name>.json``,
     ``fig4_contact_force.png`` (overlay), ``fig5_flash.png`` (flash temperature at each non-zero steady
     contact force), ``fig_race.png`` (rolling-model bags: race speed against the rolling speed, and the
-    contact force), ``summary.json`` (all bags) and ``report.md``. Returns what summary.json holds."""
+    contact force), ``<name>_recovery.png`` (a bag with the law's state on amb/law_state: plots.recovery_figure),
+    ``summary.json`` (all bags) and ``report.md``. Returns what summary.json holds."""
     from ..sim.plots import contact_overlay_figure, flash_figure, race_figure, save
     from ..sim.results import rolling_speed
     from ..model.thermal import flash_temperature
@@ -71,6 +72,9 @@ def analyze(paths: Iterable[str | Path], out_dir: str | Path, cfg: Config | None
     for a, name, label in zip(analyses, names, labels):
         a.plot(out / f"{name}.png", title=f"{name}: {label}" if label != a.name else name)
         d = {**a.as_dict(), "label": label, "figure": f"{name}.png"}
+        if a.law_states:
+            a.plot_recovery(out / f"{name}_recovery.png", title=f"{name}: {label}" if label != a.name else name)
+            d["recovery_figure"] = f"{name}_recovery.png"
         (out / f"{name}.json").write_text(json.dumps(finite(d), indent=1))
         bags[name] = d
     series = []
@@ -118,7 +122,10 @@ REPORT_COLUMNS = (("outcome", "outcome", None), ("peak [kN]", "peak_contact_forc
                   ("in contact at end", "in_contact_at_end", None), ("lag [deg]", "phase_lag_deg", 1.0),
                   ("orbit radius [mm]", "orbit_radius_m", 1e3), ("sync amplitude [mm]", "sync_amplitude_m", 1e3),
                   ("max displacement [mm]", "max_displacement_m", 1e3),
-                  ("stator contact at [s]", "stator_contact_time_s", 1.0), ("ticks", "ticks", None),
+                  ("stator contact at [s]", "stator_contact_time_s", 1.0),
+                  ("first contact [ms]", "first_contact_s", 1e3), ("detected [ms]", "contact_detected_s", 1e3),
+                  ("recovered [ms]", "recovered_s", 1e3), ("recovery", "recovery_outcome", None),
+                  ("ticks", "ticks", None),
                   ("time [s]", "sim_time_s", 1.0), ("realtime timing", "timing", None))
 
 
@@ -136,8 +143,10 @@ def report_markdown(analyses, names, labels, figures, flash) -> str:
         lines.append(f"| [{name}]({name}.json) | {label} | " + " | ".join(cells) + " |")
     lines += ["", "wall time is not recorded in a bag (logical time only): see each bag's JSON for its episodes "
               "and the phase lag over time.", ""]
-    for name in names:
+    for a, name in zip(analyses, names):
         lines += [f"## {name}", "", f"![{name}]({name}.png)", ""]
+        if a.law_states:
+            lines += [f"![{name}: recovery]({name}_recovery.png)", ""]
     lines += ["## Contact force, all bags (figure 4 style)", "", f"![contact force]({figures['fig4']})", ""]
     lines += ["## Flash temperature at the steady contact forces (figure 5 style)", ""]
     if "fig5" in figures:

@@ -39,6 +39,11 @@ Relation to ``SimResult.summary()`` for the same run, recorded at every tick:
   or beyond, its time interpolated from the sample before as results.stator_crossing does on the record
   (the same number when the samples are every tick; between the samples kept otherwise).
 - wall_time_s and realtime_factor: a bag holds logical time only, so both are NaN (null in JSON).
+- the recovery keys (sim.recovery): first_contact_s is the first episode's start_s above (tick resolution:
+  at most one tick before the kernel's); recovered_s t_k of the tick after the last one in contact or with
+  the rotor (amb/state's, or amb/sensor's as above) beyond c_r / 2 (the same number when both are every tick);
+  contact_detected_s the t_s of the first amb/law_state message with state ``contact detected``
+  (``law_state``), None without one.
 """
 
 from __future__ import annotations
@@ -50,6 +55,7 @@ import numpy as np
 from ..model.events import classify
 from ..model.frames import phase_lag_deg, synchronous_vector
 from ..params import Config
+from ..sim.recovery import first_detection, recovery_keys
 from ..sim.results import crossing_time, race_spinup, validity_flags
 from ..sim.simulator import ticks_of
 
@@ -89,6 +95,10 @@ class TouchdownStream:
         self.stator_t = math.nan  # first time [s] the rotor reached c_m
         self.first_k: int | None = None
         self.last_k = -1
+        # recovery: the last tick in contact or off centre (beyond c_r / 2); the law's state changes
+        self.half_c_r2 = (0.5 * float(cfg["c_r"])) ** 2
+        self.off_k = -1
+        self.law_states: list[tuple[float, str]] = []
         # episodes
         self.in_ep, self.ep_start, self.ep_peak = False, 0, 0.0
         self.episodes: list[dict] = []
@@ -153,6 +163,7 @@ class TouchdownStream:
         if k + span - 1 > self.last_k:
             self.last_k = k + span - 1
         if share > 0.0:
+            self.off_k = max(self.off_k, k + span - 1)
             if self.in_ep and self.every > 1 and k % self.every:    # a new episode's mark (runners.window)
                 self._close_episode(k * self.dt)
             if not self.in_ep:
@@ -215,6 +226,8 @@ class TouchdownStream:
     def _rotor(self, k: int, x: float, y: float) -> None:
         """The rotor at tick k [m]: largest displacement, stator contact, the orbit's trace."""
         t, r = k * self.dt, math.hypot(x, y)
+        if r * r > self.half_c_r2 and k > self.off_k:
+            self.off_k = k
         if r > self.max_disp:
             self.max_disp = r
             if r >= self.c_m and self.stator_t != self.stator_t:  # the first sample at the stator (nan: none yet)
@@ -223,6 +236,17 @@ class TouchdownStream:
         i = self._bucket(k)
         if math.isnan(self.tr_txy[i, 0]):
             self.tr_txy[i] = (t, x, y)
+
+    def law_state(self, t_s: float, state: str) -> None:
+        """An amb/law_state message: the controller's law entered ``state`` at the sample of time t_s [s]."""
+        self.law_states.append((float(t_s), str(state)))
+
+    def recovery(self) -> dict:
+        """The recovery keys of the run (module doc; sim.recovery.recovery_keys)."""
+        since_k = self.off_k + 1
+        first = self.episodes[0]["start_s"] if self.episodes else math.nan
+        return recovery_keys(self.episode_count > 0, first, first_detection(sorted(self.law_states)),
+                             since_k * self.dt if since_k <= self.last_k else math.nan)
 
     def _emit_window(self, final: bool = False) -> None:
         if self.win_index is None or self.win_n == 0:
@@ -295,6 +319,7 @@ class TouchdownStream:
             "contact_episodes": self.episode_count,
             "in_contact_at_end": bool(last >= 1.0 or (last > 0.0 and prev == 0.0)),
             "outcome": outcome,
+            **self.recovery(),
             "phase_lag_deg": lag,
             "orbit_radius_m": radius,
             "sync_amplitude_m": amp,

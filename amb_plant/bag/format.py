@@ -46,6 +46,7 @@ def qos(depth: int = 1000, *, reliable: bool = True, transient_local: bool = Fal
 DEFAULT_QOS = {
     I.SENSOR: qos(1000), I.COMMAND: qos(1000), I.CONTACT: qos(1000), I.STATE: qos(1000),
     I.CONFIG: qos(1, transient_local=True), I.CLOCK: qos(1, reliable=False),
+    I.LAW_STATE: qos(100, transient_local=True),
 }
 
 

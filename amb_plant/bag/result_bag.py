@@ -4,6 +4,7 @@ without ROS."""
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Iterable
 
@@ -65,7 +66,9 @@ def write_result_bag(result: "SimResult", path: str | Path, storage: str = "mcap
     Omega), amb/command, amb/state (every ``state_decimation``-th tick) and amb/contact (f_c, peak force,
     contact share of tick k, or with ``contact_decimation`` > 1 of the window from tick k: runners.window,
     as the plant node publishes in realtime). amb/config once, at stamp 0, before everything, with the
-    decimations as the plant's settings.
+    decimations as the plant's settings. A run whose law reported its state (``result.law_states``:
+    controller.law=recovery) also gets amb/law_state at each change, as the controller node publishes it
+    (JSON tick, t_s, law, state; the node adds the rest of the law's status()).
 
     amb/command stamped k is the command answering sample k, which the plant applies during tick
     k + controller.delay_samples: the record's held voltages v_cx, v_cy of row k + delay. The last
@@ -87,8 +90,10 @@ def write_result_bag(result: "SimResult", path: str | Path, storage: str = "mcap
     sensor, state = JointStateEncoder(I.SENSOR_JOINTS, I.FRAME_ID), JointStateEncoder(I.STATE_JOINTS, I.FRAME_ID)
     vector = Vector3StampedEncoder(I.FRAME_ID)
     CONFIG, SENSOR, COMMAND, STATE, CONTACT = map(bag_topic, (I.CONFIG, I.SENSOR, I.COMMAND, I.STATE, I.CONTACT))
+    LAW = bag_topic(I.LAW_STATE)
+    changes = {round(t * rate): (t, s) for t, s in result.law_states}
     with BagWriter(path, storage=storage, force=force) as bag:
-        for name in (CONFIG, SENSOR, COMMAND, STATE, CONTACT):
+        for name in (CONFIG, SENSOR, COMMAND, STATE, CONTACT) + ((LAW,) if changes else ()):
             bag.topic(name)
         bag.write_msg(CONFIG, 0, config_message(cfg, plant))
         for k, row in enumerate(rows):
@@ -98,6 +103,10 @@ def write_result_bag(result: "SimResult", path: str | Path, storage: str = "mcap
                 bag.write(COMMAND, ns, vector.encode(ns, *M.command_fields(rows[k + delay])))
             if k % state_decimation == 0:
                 bag.write(STATE, ns, state.encode(ns, *M.state_fields(row)))
+            if k in changes:
+                t_s, law_state = changes[k]
+                text = json.dumps({"tick": k, "t_s": t_s, "law": result.law, "state": law_state})
+                bag.write_msg(LAW, ns, String(data=text))
             for w in windows.add(k, row, k in onsets):
                 first = I.stamp_ns(w.first, rate)
                 bag.write(CONTACT, first, vector.encode(first, *M.contact_fields(w.row, w.peak, w.share)))

@@ -50,6 +50,11 @@ def plot_title(cfg: Config, args) -> str:
     return "amb sim" + (": " + ", ".join(args.set) if args.set else "")
 
 
+def recovery_plot_path(plot: Path) -> Path:
+    """Where ``amb sim --plot NAME.png`` draws the recovery figure of a law with a state: NAME_recovery.png."""
+    return plot.with_name(f"{plot.stem}_recovery{plot.suffix}")
+
+
 def _print_table(d: dict) -> None:
     width = max(map(len, d))
     for k, v in d.items():
@@ -76,6 +81,8 @@ def cmd_sim(args) -> int:
         warn("no tick was computed: no figure or file written")
     elif args.plot:
         result.plot(args.plot, title=plot_title(cfg, args))
+        if result.law_states:       # a law with a state (recovery): its figure beside the first
+            result.plot_recovery(recovery_plot_path(args.plot), title=plot_title(cfg, args))
     if args.out and result.ticks:
         result.save(args.out, progress=sys.stderr.isatty())
     if args.json:
@@ -208,7 +215,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("sim", help="run the touchdown case headless and summarise it")
     add_common(p)
     p.add_argument("--duration", type=float, help="simulated time [s] (sets sim.duration)")
-    p.add_argument("--plot", type=Path, metavar="PNG", help="write the figure 2/3 panels")
+    p.add_argument("--plot", type=Path, metavar="PNG", help="write the figure 2/3 panels (and, for a law with a "
+                   "state such as controller.law=recovery, its recovery figure to PNG's NAME_recovery.png)")
     p.add_argument("--out", type=Path, metavar="FILE", help="write the time series (.npz or .csv)")
     p.set_defaults(func=cmd_sim)
     p = sub.add_parser("flash", help="flash temperature rise over the contact zone (eqs 10-11)")

@@ -23,6 +23,7 @@ FLASH = "amb/flash_temperature"
 SYNCHRONOUS = "amb/synchronous"
 HARMONIC = "amb/harmonic"
 CONFIG = "amb/config"
+LAW_STATE = "amb/law_state"
 DIAGNOSTICS = "/diagnostics"
 
 SENSOR_JOINTS = ("rotor_x", "rotor_y", "rotor_spin")
@@ -41,6 +42,7 @@ TYPES = {
     SYNCHRONOUS: "geometry_msgs/msg/Vector3Stamped",
     HARMONIC: "geometry_msgs/msg/Vector3Stamped",
     CONFIG: "std_msgs/msg/String",
+    LAW_STATE: "std_msgs/msg/String",
     DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray",
 }
 
@@ -55,6 +57,8 @@ MEANING = {
     SYNCHRONOUS: "controller: x, y = u_r, v_r (eq 9) [m], z = phase lag [deg]",
     HARMONIC: "controller: x, y = harmonic voltage coefficient [V], z = 1 if on",
     CONFIG: "JSON object of the plant's parameters (params keys); transient local",
+    LAW_STATE: "controller: JSON {tick, t_s [s], law, and the law's status(): state, ...} at the first sample "
+               "and at each change of state (laws with status() only)",
     DIAGNOSTICS: "plant and controller status, about 1 Hz wall time",
 }
 

@@ -164,9 +164,11 @@ class PlantRun:
         out: dict = {"mode": self.mode, "end": self.end_reason or "running"}
         p = self.plant
         if p.tick:
+            table = p.episode_table()
             out.update(self.record.summary(p.episode_count, p.in_contact, self.wall, diverged_at=p.diverged_at,
-                                           notes=self.notes, friction_energy=p.friction_energy))
-            out["episodes"] = episodes_as_dicts(p.episode_table())
+                                           notes=self.notes, friction_energy=p.friction_energy,
+                                           first_contact_s=float(table[0, 0]) if len(table) else math.nan))
+            out["episodes"] = episodes_as_dicts(table)
         out["ticks_per_s"] = p.tick / self.wall if self.wall > 0 else 0.0
         out["shocks"] = self.shocks
         if self.mode != "internal":

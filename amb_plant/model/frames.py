@@ -42,3 +42,22 @@ def phase_lag_deg(phi: float, angle: float, omega: float = 1.0) -> float:
     omega < 0 [rad/s; only its sign counts; the default is a positive speed]."""
     lag = phi - angle if omega >= 0.0 else angle - phi
     return float(math.degrees(lag) % 360.0)
+
+
+def synchronous_over_time(t, x, y, omega: float, phi: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The synchronous vector against time: eq 9's (u, v) averaged over the one revolution 2 pi / |omega|
+    [s] ending at each sample (fewer samples before the first revolution is complete), for samples at times
+    t [s] (uniformly spaced) of x, y [m]. Returns (t [s], amplitude [m], phase lag behind the unbalance
+    [deg, in [0, 360)], as phase_lag_deg). A contact shifts the lag by more than 90 deg (the paper's finding)."""
+    t, x, y = (np.asarray(a, dtype=float) for a in (t, x, y))
+    if len(t) < 2 or omega == 0.0:
+        return t, np.hypot(x, y), np.full(len(t), np.nan)
+    u, v = to_rotating(t, x, y, omega)
+    step = float(np.median(np.diff(t)))
+    n = max(1, int(round(2.0 * math.pi / abs(omega) / step))) if step > 0 else 1
+    cu, cv = np.concatenate(([0.0], np.cumsum(u))), np.concatenate(([0.0], np.cumsum(v)))
+    hi = np.arange(1, len(t) + 1)
+    lo = np.maximum(0, hi - n)
+    um, vm = (cu[hi] - cu[lo]) / (hi - lo), (cv[hi] - cv[lo]) / (hi - lo)
+    lag = phi - np.arctan2(vm, um) if omega >= 0.0 else np.arctan2(vm, um) - phi
+    return t, np.hypot(um, vm), np.degrees(lag) % 360.0

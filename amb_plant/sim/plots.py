@@ -12,7 +12,7 @@ import math
 import numpy as np
 from matplotlib.figure import Figure
 
-from ..model.frames import synchronous_vector, to_rotating
+from ..model.frames import synchronous_over_time, synchronous_vector, to_rotating
 
 MM = 1e3
 DPI = 110  # of saved figures
@@ -196,5 +196,73 @@ def race_figure(runs, rolling: float, title: str = "Rolling-element bearing: inn
         ax_f.set_xlim(0.0, span * 1e3)
     shown = f"\nthe first {span * 1e3:.0f} of {end * 1e3:.0f} ms: the spin-up" if span < end else ""
     ax_w.set_title(title + shown)
+    fig.tight_layout()
+    return fig
+
+
+# shading of the law's states (recovery.LawTrace; None: not shaded)
+STATE_COLOURS: dict[str, str | None] = {"nominal": None, "contact detected": "C3", "recovering": "C1",
+                                        "recovered": "C2"}
+
+
+def recovery_figure(t, x, y, f_c, states, *, omega: float, phi: float, c_r: float, c_m: float,
+                    events: dict | None = None, title: str = "") -> Figure:
+    """Touchdown recovery: (a) the fixed-frame orbit coloured by the law's state, with the c_r, c_r / 2 and c_m
+    circles; against time, with the law's states shaded, (b) the contact force, (c) the synchronous vector's
+    magnitude and (d) its phase lag behind the unbalance (eq 9, over one revolution: frames.
+    synchronous_over_time), which jumps by more than 90 deg in contact and returns once recovered.
+    t [s], x, y [m] (rotor), f_c [N]; states: the law's (t [s], state) changes (recovery.LawTrace; a state
+    not in STATE_COLOURS is shaded grey); omega [rad/s], phi [rad], c_r, c_m [m]; events: name -> time [s]
+    (None: not marked), e.g. first_contact_s, contact_detected_s, recovered_s, drawn as vertical lines.
+    The time axes span the run up to 1.5 times its last event or state change (at least 50 ms)."""
+    from .recovery import state_spans
+
+    t, x, y, f_c = (np.asarray(a, dtype=float) for a in (t, x, y, f_c))
+    end = float(t[-1]) if len(t) else 0.0
+    spans = state_spans(list(states), end)
+    marks = {k: float(v) for k, v in (events or {}).items() if v is not None and math.isfinite(v)}
+    latest = max([*marks.values(), *(s[0] for s in spans[1:])], default=end)
+    shown = min(end, max(0.05, 1.5 * latest)) or end
+    fig = Figure(figsize=(13, 8))
+    grid = fig.add_gridspec(3, 2, width_ratios=[1, 1.6])
+    ax_o = fig.add_subplot(grid[:, 0])
+    ax_f = fig.add_subplot(grid[0, 1])
+    ax_a, ax_p = fig.add_subplot(grid[1, 1], sharex=ax_f), fig.add_subplot(grid[2, 1], sharex=ax_f)
+    circle = np.linspace(0, 2 * math.pi, 361)
+    for radius, style, label in ((c_r, "k--", "c_r"), (0.5 * c_r, "k:", "c_r / 2"), (c_m, "r:", "c_m")):
+        ax_o.plot(radius * MM * np.cos(circle), radius * MM * np.sin(circle), style, lw=1, label=label)
+    for t0, t1, state in spans or [(0.0, end, "nominal")]:
+        m = (t >= t0) & (t <= t1)
+        colour = STATE_COLOURS.get(state, "0.5") or "C0"
+        ax_o.plot(x[m] * MM, y[m] * MM, lw=0.6, color=colour, label=state)
+    lim = orbit_limit(x, y, c_m) * MM
+    ax_o.set(xlim=(-lim, lim), ylim=(-lim, lim), xlabel="x_r [mm]", ylabel="y_r [mm]",
+             title="(a) orbit, coloured by the law's state")
+    ax_o.set_aspect("equal")
+    ax_o.legend(loc="lower left", fontsize=7)
+    ts, amp, lag = synchronous_over_time(t, x, y, omega, phi)
+    ax_f.plot(t * 1e3, f_c / 1e3, lw=0.7)
+    ax_f.set(ylabel="f_c [kN]", title="(b) contact force")
+    ax_a.plot(ts * 1e3, amp * MM, lw=0.8)
+    ax_a.axhline(c_r * MM, color="k", ls="--", lw=0.8)
+    ax_a.axhline(0.5 * c_r * MM, color="k", ls=":", lw=0.8)
+    ax_a.set(ylabel="|u + i v| [mm]", title="(c) synchronous vector (eq 9, one revolution): magnitude")
+    ax_p.plot(ts * 1e3, lag, ".", ms=1.5)
+    ax_p.set(ylabel="phase lag [deg]", xlabel="t [ms]", ylim=(0, 360), yticks=range(0, 361, 90),
+             title="(d) synchronous vector: phase lag behind the unbalance")
+    for ax in (ax_f, ax_a, ax_p):
+        for t0, t1, state in spans:
+            shade = STATE_COLOURS.get(state, "0.5")
+            if shade is not None:
+                ax.axvspan(t0 * 1e3, t1 * 1e3, color=shade, alpha=0.15, lw=0)
+        for i, (name, when) in enumerate(marks.items()):
+            ax.axvline(when * 1e3, color=f"C{4 + i}", ls="--", lw=0.9,
+                       label=f"{name} = {when * 1e3:.4g} ms" if ax is ax_f else None)
+        ax.grid(alpha=0.3)
+    ax_f.set_xlim(0.0, shown * 1e3)
+    if marks:
+        ax_f.legend(loc="upper right", fontsize=7)
+    if title:
+        fig.suptitle(title)
     fig.tight_layout()
     return fig

@@ -25,6 +25,7 @@ from ..model.contact import Y_TURN, hertz_of
 from ..model.events import DIVERGED, classify, episodes_as_dicts
 from ..model.frames import SyncVector, synchronous_vector
 from ..params import Config
+from .recovery import CentredSince, first_detection, recovery_keys
 
 ENDS = ("completed", "interrupted", "diverged")
 
@@ -50,6 +51,7 @@ class SimResult:
     decimation: int = 1
     running: "RunningRecord | None" = field(default=None, repr=False)
     friction_energy: float = math.nan     # work of the friction in slip over the run [J] (Plant.friction_energy)
+    law_states: Sequence[tuple[float, str]] = ()   # the law's state changes (t [s], state): recovery.LawTrace
 
     def __getitem__(self, column: str) -> np.ndarray:
         """A record column by name: t [s], x_r, y_r, x_b, y_b [m], vx_r, vy_r, vx_b, vy_b [m/s], f_c, f_peak [N],
@@ -74,16 +76,22 @@ class SimResult:
     def summary(self) -> dict:
         """The run's figures of merit (SI units in the key names), ``end`` and ``controller_law``."""
         run = (self.episode_count, self.in_contact_at_end, self.wall_time_s)
+        first = float(self.episodes[0, 0]) if self.episode_count and len(self.episodes) else math.nan
+        detected = first_detection(self.law_states)
         if self.running is not None:
             out = self.running.summary(*run, diverged_at=self.diverged_at, notes=self.notes,
-                                       friction_energy=self.friction_energy)
+                                       friction_energy=self.friction_energy, first_contact_s=first,
+                                       detected_s=detected)
         else:
+            centred = CentredSince(self.cfg["c_r"])
+            centred.rows(self["t"], self["contact"], self["x_r"], self["y_r"])
             out = summarize(self.cfg, self.rec[self.end_window()], peak=float(np.max(self["f_peak"], initial=0.0)),
                             max_displacement=float(np.max(np.hypot(self["x_r"], self["y_r"]), initial=0.0)),
                             stator_time=self.stator_contact_time(), ticks=self.ticks, episode_count=run[0],
                             in_contact_at_end=run[1], wall_time_s=run[2], diverged_at=self.diverged_at,
                             notes=self.notes, spinup_time=self.race_spinup_time(),
-                            friction_energy=self.friction_energy)
+                            friction_energy=self.friction_energy,
+                            recovery=recovery_keys(run[0] > 0, first, detected, centred.since))
         return {**out, "end": self.end, "controller_law": self.law}
 
     def stator_contact_time(self) -> float:
@@ -112,6 +120,23 @@ class SimResult:
                                eccentricity=c["e"], c_r=c["c_r"], c_m=c["c_m"], window=c["sim.window"],
                                title=f"{title}\n{case_text(c)}" if title else case_text(c),
                                stator_time=self.stator_contact_time())
+        if path is None:
+            return fig
+        save(fig, path)
+        return None
+
+    def plot_recovery(self, path: str | Path | None = None, title: str = ""):
+        """The recovery figure (plots.recovery_figure: orbit, contact force and the synchronous vector with the
+        law's states shaded and the summary's recovery times marked); saved to ``path`` if given, else
+        returned."""
+        from .plots import case_text, recovery_figure, save
+
+        c, s = self.cfg, self.summary()
+        force = self["f_c"] if self.decimation == 1 else self["f_peak"]
+        fig = recovery_figure(self["t"], self["x_r"], self["y_r"], force, self.law_states, omega=c["Omega"],
+                              phi=c["phi"], c_r=c["c_r"], c_m=c["c_m"],
+                              events={k: s[k] for k in ("first_contact_s", "contact_detected_s", "recovered_s")},
+                              title=f"{title or self.law}: {s['recovery_outcome']}\n{case_text(c)}")
         if path is None:
             return fig
         save(fig, path)
@@ -161,9 +186,11 @@ def contact_law_limit(cfg: Config) -> float:
 def summarize(cfg: Config, window: np.ndarray, *, peak: float, max_displacement: float, ticks: int,
               episode_count: int, in_contact_at_end: bool, wall_time_s: float, diverged_at: float = math.nan,
               notes: Sequence[str] = (), stator_time: float = math.nan, spinup_time: float = math.nan,
-              friction_energy: float = math.nan) -> dict:
+              friction_energy: float = math.nan, recovery: dict | None = None) -> dict:
     """``amb sim``'s summary from the end-window record rows and the run-wide values.
 
+    recovery: the four recovery keys (recovery.recovery_keys: first_contact_s, contact_detected_s,
+    recovered_s, recovery_outcome); default those of a run without contact.
     friction_energy: work of the friction in slip over the run [J] (``friction_energy_J``, both models);
     spinup_time: rolling model, first time [s] the race reached 90 % of the rolling speed (race_spinup);
     with the rolling model the summary also has ``race_speed_end_rad_s`` and ``race_spinup_time_s``.
@@ -187,6 +214,7 @@ def summarize(cfg: Config, window: np.ndarray, *, peak: float, max_displacement:
         "contact_episodes": episode_count,
         "in_contact_at_end": in_contact_at_end,
         "outcome": DIVERGED if diverged else window_outcome(window, cfg),
+        **(recovery or recovery_keys(False, math.nan, None, math.nan)),
         "diverged_at_s": diverged_at if diverged else None,
         **flags,
         "phase_lag_deg": sv.phase_lag_deg,
@@ -287,6 +315,7 @@ class RunningRecord:
         self.rolling = cfg["bearing.model"] == "rolling"
         self.spinup_time = math.nan  # rolling model: first time [s] the race reached 90 % of rolling (race_spinup)
         self._last_w = math.nan      # race speed [rad/s] of the last committed row
+        self.centred = CentredSince(cfg["c_r"])   # recovered_s so far (recovery module doc)
 
     def row(self, k: int) -> np.ndarray:
         return self.rows[k % len(self.rows)]
@@ -302,6 +331,7 @@ class RunningRecord:
         t = float(row[L.R_T])
         if r >= self.c_m and math.isnan(self.stator_time):
             self.stator_time = crossing_time(*self._last_tr, t, r, self.c_m)
+        self.centred.row(t, row[L.R_CONTACT], row[L.R_XR], row[L.R_YR])
         if self.rolling and math.isnan(self.spinup_time):
             w = float(row[L.R_RACE_SPEED])
             self.spinup_time = race_spinup(self.cfg, np.array([t]), np.array([w]), self._last_tr[0], self._last_w)
@@ -321,6 +351,7 @@ class RunningRecord:
         self.max_displacement = max(self.max_displacement, float(np.max(r)))
         if math.isnan(self.stator_time):
             self.stator_time = stator_crossing(rows[:, L.R_T], r, self.c_m, *self._last_tr)
+        self.centred.rows(rows[:, L.R_T], rows[:, L.R_CONTACT], rows[:, L.R_XR], rows[:, L.R_YR])
         if self.rolling and math.isnan(self.spinup_time):
             self.spinup_time = race_spinup(self.cfg, rows[:, L.R_T], rows[:, L.R_RACE_SPEED], self._last_tr[0],
                                            self._last_w)
@@ -333,11 +364,14 @@ class RunningRecord:
         return self.rows[np.arange(self.ticks - m, self.ticks) % len(self.rows)]
 
     def summary(self, episode_count: int, in_contact_at_end: bool, wall_time_s: float,
-                diverged_at: float = math.nan, notes: Sequence[str] = (), friction_energy: float = math.nan) -> dict:
-        """summarize() over the committed rows (arguments as there)."""
+                diverged_at: float = math.nan, notes: Sequence[str] = (), friction_energy: float = math.nan,
+                first_contact_s: float = math.nan, detected_s: float | None = None) -> dict:
+        """summarize() over the committed rows (arguments as there; first_contact_s [s]: the first episode's
+        start, detected_s [s]: the law's first detection, None if none: recovery.recovery_keys)."""
         rows = self.last(len(self.rows))
         window = rows[end_window_mask(rows[:, L.R_T], self.cfg)]
         return summarize(self.cfg, window, peak=self.peak, max_displacement=self.max_displacement, ticks=self.ticks,
                          episode_count=episode_count, in_contact_at_end=in_contact_at_end, wall_time_s=wall_time_s,
                          diverged_at=diverged_at, notes=notes, stator_time=self.stator_time,
-                         spinup_time=self.spinup_time, friction_energy=friction_energy)
+                         spinup_time=self.spinup_time, friction_energy=friction_energy,
+                         recovery=recovery_keys(episode_count > 0, first_contact_s, detected_s, self.centred.since))

@@ -26,6 +26,7 @@ from ..kernel import layout as L
 from ..params import Config
 from .plant import Plant, Sample
 from ..params.preflight import check
+from .recovery import LawTrace
 from .results import RunningRecord, SimResult
 from ..model.sensor import SensorModel
 
@@ -104,9 +105,11 @@ def simulate(cfg: Config, controller: Controller | None = None, *, progress: boo
     wall = time.perf_counter() - start
     if not math.isnan(plant.diverged_at):
         end = "diverged"
+    trace = getattr(loop, "trace", None)
     return SimResult(cfg, keep.record(), plant.episode_table(), plant.episode_count, plant.in_contact, wall,
                      end=end, diverged_at=plant.diverged_at, law=label, notes=notes, decimation=d,
-                     running=keep.running, friction_energy=plant.friction_energy)
+                     running=keep.running, friction_energy=plant.friction_energy,
+                     law_states=trace.timed() if trace is not None else ())
 
 
 def compiled_pid(cfg: Config) -> bool:
@@ -151,7 +154,8 @@ class CompiledLoop:
 
 class InterpretedLoop:
     """A Python controller called once per tick on the plant's sample as ``sensor`` reads it; ``seen``
-    holds what the sensor read for the rows of the last call (x, y [m]; None with an ideal sensor)."""
+    holds what the sensor read for the rows of the last call (x, y [m]; None with an ideal sensor);
+    ``trace`` the state of a controller with ``status()`` after each sample (recovery.LawTrace)."""
 
     def __init__(self, plant: Plant, controller: Controller, sensor: SensorModel, kick_tick: int,
                  kick: tuple[float, float]):
@@ -161,9 +165,11 @@ class InterpretedLoop:
         self.delay = plant.cfg["controller.delay_samples"]
         self.pending = (0.0, 0.0)
         self.done = 0
+        self.trace = LawTrace(controller, plant.cfg["sim.rate_hz"])
 
     def run(self, k0: int, rows: np.ndarray) -> None:
         p = self.plant
+        observe = self.trace.observe if self.trace.active else None
         for j, row in enumerate(rows):
             if k0 + j == self.kick_tick:
                 p.add_velocity(*self.kick)
@@ -173,6 +179,8 @@ class InterpretedLoop:
                 self.seen[j] = x, y
                 sample = sample._replace(x=x, y=y)
             command = self.controller(sample)
+            if observe is not None:
+                observe(k0 + j)
             if self.delay:
                 command, self.pending = self.pending, command
             p.record(row)

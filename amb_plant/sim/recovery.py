@@ -1,0 +1,125 @@
+"""Touchdown recovery in results: the four keys every summary carries, and the law's state over a run.
+
+- ``first_contact_s`` [s]: the start of the first contact episode in the plant's record (the kernel's
+  episode table headless and in the plant node, interpolated within the tick; a bag's episodes, at tick
+  resolution: the start of the first tick in contact); None if the run never touches.
+- ``contact_detected_s`` [s]: the law's first detection of contact, the time t_k = k dt of the sample k at
+  which its state (``status()["state"]``) first became DETECTED; headless from the law itself (LawTrace),
+  over ROS from the controller's amb/law_state messages. None when the law has no detection (no
+  ``status()``: pid, off, a foreign controller) or never detected; a detection without contact (a false
+  trigger) is reported with recovery_outcome ``no contact``.
+- ``recovered_s`` [s]: law-independent, from the true record only: the time t_k of the first tick k from
+  which to the end of the run no tick is in contact (contact share 0) and the rotor's centre stays within
+  c_r / 2 of the bearing's centre, |(x_r, y_r)| <= c_r / 2 (CentredSince). None if the run ends in contact
+  or off centre, or never touched.
+- ``recovery_outcome``: ``no contact`` (no contact episode), ``recovered`` (recovered_s is set), ``not
+  recovered`` (a contact, and the run ends in contact or off centre).
+
+So a run under the nominal PID reports the same outcome keys from its record (a touchdown that ends free
+and centred is ``recovered`` whatever the law), with contact_detected_s None: the paired comparison of a
+study. recovered_s says nothing about what follows the end of the run: a run must be long enough for its
+end to mean something (the case study's 0.6 s holds the law's whole hand-back).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Callable
+
+import numpy as np
+from amb_controller.recovery import DETECTED   # the law state that marks a detection
+
+RECOVERY_KEYS = ("first_contact_s", "contact_detected_s", "recovered_s", "recovery_outcome")
+RECOVERED, NOT_RECOVERED, NO_CONTACT = "recovered", "not recovered", "no contact"
+OUTCOMES = (RECOVERED, NOT_RECOVERED, NO_CONTACT)
+
+
+def recovery_keys(contacted: bool, first_contact_s: float, detected_s: float | None,
+                  centred_since_s: float) -> dict:
+    """The four keys (module doc) from whether the run touched, its first contact [s], the law's first
+    detection [s] (None or nan: none) and CentredSince.since [s] (nan: the run ends in contact or off centre)."""
+    recovered = contacted and math.isfinite(centred_since_s)
+    detected = None if detected_s is None or not math.isfinite(detected_s) else float(detected_s)
+    return {"first_contact_s": float(first_contact_s) if contacted else None,
+            "contact_detected_s": detected,
+            "recovered_s": float(centred_since_s) if recovered else None,
+            "recovery_outcome": RECOVERED if recovered else NOT_RECOVERED if contacted else NO_CONTACT}
+
+
+class CentredSince:
+    """The time ``since`` [s] of the first record row after the last one in contact or with the rotor more
+    than c_r / 2 [m] from the centre (nan while the latest row is such a row), fed rows in time order, one at
+    a time (``row``) or in chunks (``rows``): recovered_s of the run so far."""
+
+    def __init__(self, c_r: float):
+        self.limit2 = (0.5 * float(c_r)) ** 2
+        self.since = math.nan
+
+    def row(self, t: float, share: float, x: float, y: float) -> None:
+        """One row: time [s], contact share of its tick, rotor position [m]."""
+        if share > 0.0 or x * x + y * y > self.limit2:
+            self.since = math.nan
+        elif self.since != self.since:      # nan: the previous row was off (or none yet)
+            self.since = t
+
+    def rows(self, t: np.ndarray, share: np.ndarray, x: np.ndarray, y: np.ndarray) -> None:
+        """Rows in chunks, as ``row`` one by one."""
+        if not len(t):
+            return
+        off = np.flatnonzero((share > 0.0) | (x * x + y * y > self.limit2))
+        if len(off):
+            j = int(off[-1]) + 1
+            self.since = float(t[j]) if j < len(t) else math.nan
+        elif self.since != self.since:
+            self.since = float(t[0])
+
+
+class LawTrace:
+    """The state of a law with ``status()`` over a run: ``changes`` [(tick, state)], one at the first sample
+    and one at each change; ``observe(k)`` after the law answered sample k returns whether it changed.
+    A law without ``status()`` gives no changes (``active`` False)."""
+
+    def __init__(self, law, rate_hz: float):
+        status = getattr(law, "status", None)
+        self.status: Callable[[], dict] = status if callable(status) else dict
+        self.active = callable(status)
+        self.dt = 1.0 / float(rate_hz)    # the record's t_k = k dt
+        self.changes: list[tuple[int, str]] = []
+        self.state: str | None = None
+
+    def observe(self, k: int) -> bool:
+        if not self.active:
+            return False
+        state = str(self.status()["state"])
+        if state == self.state:
+            return False
+        self.state = state
+        self.changes.append((k, state))
+        return True
+
+    def reset(self) -> None:
+        self.changes.clear()
+        self.state = None
+
+    def timed(self) -> list[tuple[float, str]]:
+        """The changes as (t_k [s], state)."""
+        return [(k * self.dt, s) for k, s in self.changes]
+
+    def detected_s(self) -> float | None:
+        """t_k [s] of the first change to DETECTED; None if none (or no status)."""
+        return first_detection(self.timed())
+
+
+def first_detection(changes) -> float | None:
+    """The time [s] of the first (t [s], state) change to DETECTED; None if none."""
+    return next((float(t) for t, s in changes if s == DETECTED), None)
+
+
+def state_spans(changes, end: float) -> list[tuple[float, float, str]]:
+    """(start [s], end [s], state) of each state from (t [s], state) changes in time order, the last up to
+    ``end`` [s]."""
+    out = []
+    for i, (t, s) in enumerate(changes):
+        t1 = changes[i + 1][0] if i + 1 < len(changes) else end
+        out.append((float(t), float(max(t1, t)), str(s)))
+    return out

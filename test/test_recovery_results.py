@@ -1,0 +1,159 @@
+"""Recovery in results (amb_plant.sim.recovery): the summary's first_contact_s, contact_detected_s, recovered_s
+and recovery_outcome, headless and from a bag, against hand-made records, the plant's episode table and the
+law's own status; the recovery figure."""
+
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from amb_controller import laws
+from amb_plant import Config, simulate
+from amb_plant.analysis import analyze, analyze_bag
+from amb_plant.bag import write_result_bag
+from amb_plant.kernel import layout as L
+from amb_plant.model.frames import synchronous_over_time
+from amb_plant.sim.plots import recovery_figure
+from amb_plant.sim.recovery import RECOVERY_KEYS, CentredSince
+from amb_plant.sim.results import RunningRecord, SimResult
+from test_recovery import STRONG, free_orbit_start, recovered_from_record
+
+REVOLUTIONS_5 = 5 * 2 * math.pi / 1000.0      # 31.4 ms at 1000 rad/s: the issue's detection target
+
+
+@pytest.fixture(scope="module")
+def rec_run():
+    cfg = Config.load(STRONG, ["controller.law=recovery"])
+    law = laws.build(cfg)
+    return simulate(cfg, law), law
+
+
+def hand_record(cfg, n=100):
+    """n ticks: the rotor at 0.4 mm (beyond c_r / 2) until tick 30, in contact in ticks 10-12, then at 0.1 mm."""
+    dt = 1.0 / cfg["sim.rate_hz"]
+    rec = np.zeros((n, len(L.REC_COLUMNS)))
+    rec[:, L.R_T] = np.arange(n) * dt
+    rec[:, L.R_XR] = np.where(np.arange(n) <= 30, 4e-4, 1e-4)
+    rec[10:13, L.R_CONTACT] = 1.0
+    rec[10:13, L.R_FC] = rec[10:13, L.R_FPEAK] = 1e3
+    episodes = np.array([[10 * dt + 3e-5, 13 * dt, 1e3]])
+    return rec, episodes
+
+
+def test_recovered_s_of_a_hand_made_record():
+    cfg = Config.load(STRONG, ["sim.duration=0.01", "sim.window=0.002"])
+    rec, episodes = hand_record(cfg)
+    s = SimResult(cfg, rec, episodes, 1, False, 1.0).summary()
+    # free from tick 13, within c_r / 2 from tick 31 on: recovered at t_31; the first contact is the episode's
+    assert s["recovered_s"] == rec[31, L.R_T] and s["recovery_outcome"] == "recovered"
+    assert s["first_contact_s"] == episodes[0, 0] and s["contact_detected_s"] is None   # no law with a state
+    off = rec.copy()
+    off[-1, L.R_XR] = 3e-4            # off centre at the very end: not recovered
+    s = SimResult(cfg, off, episodes, 1, False, 1.0).summary()
+    assert s["recovered_s"] is None and s["recovery_outcome"] == "not recovered"
+    touching = rec.copy()
+    touching[-1, L.R_CONTACT] = 0.5   # contact again in the last tick
+    assert SimResult(cfg, touching, episodes, 1, True, 1.0).summary()["recovery_outcome"] == "not recovered"
+    s = SimResult(cfg, rec, np.zeros((0, 3)), 0, False, 1.0).summary()
+    assert s["recovery_outcome"] == "no contact" and s["first_contact_s"] is None and s["recovered_s"] is None
+
+
+def test_running_record_row_by_row_and_in_chunks_agree_with_the_full_record():
+    cfg = Config.load(STRONG, ["sim.duration=0.01", "sim.window=0.002"])
+    rec, episodes = hand_record(cfg)
+    by_row, chunked = RunningRecord(cfg), RunningRecord(cfg)
+    for k in range(len(rec)):
+        by_row.row(k)[:] = rec[k]
+        by_row.commit(k)
+    for k0 in range(0, len(rec), 7):
+        chunked.commit_rows(k0, rec[k0:k0 + 7])
+    for rr in (by_row, chunked):
+        s = rr.summary(1, False, 1.0, first_contact_s=episodes[0, 0])
+        assert (s["recovered_s"], s["recovery_outcome"]) == (rec[31, L.R_T], "recovered")
+    c = CentredSince(cfg["c_r"])
+    c.rows(rec[:20, L.R_T], rec[:20, L.R_CONTACT], rec[:20, L.R_XR], rec[:20, L.R_YR])
+    assert math.isnan(c.since)        # still off centre at tick 19
+
+
+def test_levitated_run_reports_no_contact():
+    cfg = free_orbit_start(Config.load(STRONG, ["controller.law=recovery", "sim.duration=0.2"]))
+    s = simulate(cfg).summary()
+    assert s["contact_episodes"] == 0
+    assert s["recovery_outcome"] == "no contact"
+    assert (s["first_contact_s"], s["contact_detected_s"], s["recovered_s"]) == (None, None, None)
+
+
+def test_case_study_with_the_strong_amb_recovers_within_the_targets(rec_run):
+    r, law = rec_run
+    s = r.summary()
+    assert s["recovery_outcome"] == "recovered"
+    assert s["first_contact_s"] == r.episode_list()[0]["start_s"]          # the plant's episode table
+    assert s["contact_detected_s"] == pytest.approx(law.status()["first_contact_detected_s"], abs=1e-12)
+    assert s["first_contact_s"] <= s["contact_detected_s"] <= s["first_contact_s"] + REVOLUTIONS_5
+    assert s["recovered_s"] == recovered_from_record(r, r.cfg["c_r"])       # the test's own reading of the record
+    assert s["recovered_s"] - s["contact_detected_s"] <= 0.5
+    assert [state for _, state in r.law_states] == ["nominal", "contact detected", "recovering", "recovered"]
+
+
+def test_the_nominal_law_reports_the_same_keys_from_its_record():
+    s = simulate(Config.load(STRONG, ["sim.duration=0.3"])).summary()
+    assert s["outcome"] == "forward rub"
+    assert s["recovery_outcome"] == "not recovered" and s["contact_detected_s"] is None
+    assert s["first_contact_s"] is not None and s["recovered_s"] is None
+
+
+def test_a_bag_of_the_run_gives_the_same_recovery_keys(rec_run, tmp_path):
+    r, _ = rec_run
+    a = analyze_bag(write_result_bag(r, tmp_path / "rec"))
+    got, want = a.summary(), r.summary()
+    for key in ("contact_detected_s", "recovered_s", "recovery_outcome"):
+        assert got[key] == want[key], key
+    dt = 1.0 / r.cfg["sim.rate_hz"]        # a bag's episodes are at tick resolution
+    assert want["first_contact_s"] - dt <= got["first_contact_s"] <= want["first_contact_s"]
+    assert a.law_states == list(r.law_states)
+    out = analyze([tmp_path / "rec"], tmp_path / "out")
+    assert out["bags"]["rec"]["recovery_figure"] == "rec_recovery.png"
+    assert (tmp_path / "out" / "rec_recovery.png").stat().st_size > 10_000
+    assert "rec_recovery.png" in (tmp_path / "out" / "report.md").read_text()
+
+
+def test_a_bag_without_law_state_has_no_detection_and_no_recovery_figure(tmp_path):
+    r = simulate(Config.load(STRONG, ["sim.duration=0.1", "sim.window=0.05"]))
+    out = analyze([write_result_bag(r, tmp_path / "pid")], tmp_path / "out")
+    s = out["bags"]["pid"]["summary"]
+    assert s["contact_detected_s"] is None and s["recovery_outcome"] == "not recovered"
+    assert "recovery_figure" not in out["bags"]["pid"] and not (tmp_path / "out" / "pid_recovery.png").exists()
+
+
+def test_synchronous_over_time_of_a_synchronous_orbit():
+    """z = A exp(i (Omega t + a)): eq 9's vector is A exp(i a), so the magnitude is A and the lag phi - a."""
+    omega, phi, amp, a = 1000.0, 0.3, 2e-4, -1.0
+    t = np.arange(2000) * 1e-4
+    z = amp * np.exp(1j * (omega * t + a))
+    _, mag, lag = synchronous_over_time(t, z.real, z.imag, omega, phi)
+    assert mag == pytest.approx(amp, rel=1e-12)
+    assert lag == pytest.approx(math.degrees(phi - a) % 360.0, abs=1e-9)
+
+
+def test_recovery_figure_shades_the_states_and_marks_the_times(rec_run):
+    r, _ = rec_run
+    fig = r.plot_recovery()
+    orbit, force, magnitude, lag = fig.axes
+    assert {line.get_label() for line in orbit.lines} >= {"nominal", "contact detected", "recovering", "recovered"}
+    assert len(force.patches) == 3          # the three states after nominal, shaded
+    marks = [line.get_label() for line in force.lines if line.get_label().startswith(RECOVERY_KEYS[:3])]
+    assert len(marks) == 3
+    empty = recovery_figure([0.0, 1e-4], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [], omega=1000.0, phi=0.0,
+                            c_r=5e-4, c_m=8e-4)
+    assert len(empty.axes) == 4
+
+
+def test_amb_sim_plot_draws_the_recovery_figure_for_a_law_with_a_state(tmp_path):
+    base = [sys.executable, "-m", "amb_plant.cli.main", "sim", "--config", STRONG, "--duration", "0.05"]
+    subprocess.run(base + ["--set", "controller.law=recovery", "--plot", str(tmp_path / "r.png")], check=True,
+                   capture_output=True)
+    subprocess.run(base + ["--plot", str(tmp_path / "p.png")], check=True, capture_output=True)
+    assert (tmp_path / "r_recovery.png").is_file() and (tmp_path / "p.png").is_file()
+    assert not (tmp_path / "p_recovery.png").exists()
