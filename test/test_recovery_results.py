@@ -56,6 +56,10 @@ def test_recovered_s_of_a_hand_made_record():
     touching = rec.copy()
     touching[-1, L.R_CONTACT] = 0.5   # contact again in the last tick
     assert SimResult(cfg, touching, episodes, 1, True, 1.0).summary()["recovery_outcome"] == "not recovered"
+    late = rec.copy()
+    late[:95, L.R_XR] = 4e-4          # centred only in the last 5 ticks, less than the 2 ms end window
+    s = SimResult(cfg, late, episodes, 1, False, 1.0).summary()
+    assert s["recovered_s"] is None and s["recovery_outcome"] == "not recovered"
     s = SimResult(cfg, rec, np.zeros((0, 3)), 0, False, 1.0).summary()
     assert s["recovery_outcome"] == "no contact" and s["first_contact_s"] is None and s["recovered_s"] is None
 

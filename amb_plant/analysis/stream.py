@@ -55,7 +55,7 @@ import numpy as np
 from ..model.events import classify
 from ..model.frames import phase_lag_deg, synchronous_vector
 from ..params import Config
-from ..sim.recovery import first_detection, recovery_keys
+from ..sim.recovery import end_window_start, first_detection, recovery_keys
 from ..sim.results import crossing_time, race_spinup, validity_flags
 from ..sim.simulator import ticks_of
 
@@ -246,7 +246,8 @@ class TouchdownStream:
         since_k = self.off_k + 1
         first = self.episodes[0]["start_s"] if self.episodes else math.nan
         return recovery_keys(self.episode_count > 0, first, first_detection(sorted(self.law_states)),
-                             since_k * self.dt if since_k <= self.last_k else math.nan)
+                             since_k * self.dt if since_k <= self.last_k else math.nan,
+                             end_window_start(self.last_k * self.dt, self.cfg))
 
     def _emit_window(self, final: bool = False) -> None:
         if self.win_index is None or self.win_n == 0:

@@ -12,13 +12,17 @@
   which to the end of the run no tick is in contact (contact share 0) and the rotor's centre stays within
   c_r / 2 of the bearing's centre, |(x_r, y_r)| <= c_r / 2 (CentredSince). None if the run ends in contact
   or off centre, or never touched.
+  The end window (the last ``sim.window`` seconds, whose motion is the summary's ``outcome``) must lie
+  wholly after it: a run that ends in a gap between two bounces is not recovered, and ``recovered`` implies
+  the outcome ``free``.
 - ``recovery_outcome``: ``no contact`` (no contact episode), ``recovered`` (recovered_s is set), ``not
-  recovered`` (a contact, and the run ends in contact or off centre).
+  recovered`` (a contact, and the run ends in contact or off centre, or was free and centred for less than
+  its end window).
 
 So a run under the nominal PID reports the same outcome keys from its record (a touchdown that ends free
 and centred is ``recovered`` whatever the law), with contact_detected_s None: the paired comparison of a
 study. recovered_s says nothing about what follows the end of the run: a run must be long enough for its
-end to mean something (the case study's 0.6 s holds the law's whole hand-back).
+end window to mean something (the case study's 0.6 s holds the law's whole hand-back).
 """
 
 from __future__ import annotations
@@ -34,11 +38,18 @@ RECOVERED, NOT_RECOVERED, NO_CONTACT = "recovered", "not recovered", "no contact
 OUTCOMES = (RECOVERED, NOT_RECOVERED, NO_CONTACT)
 
 
+def end_window_start(t_last: float, cfg) -> float:
+    """The first time [s] of the end window (results.end_window_mask) of a run whose last tick is at t_last [s]:
+    the latest recovered_s that counts."""
+    return t_last - cfg["sim.window"] + 0.5 / cfg["sim.rate_hz"]
+
+
 def recovery_keys(contacted: bool, first_contact_s: float, detected_s: float | None,
-                  centred_since_s: float) -> dict:
+                  centred_since_s: float, latest_s: float = math.inf) -> dict:
     """The four keys (module doc) from whether the run touched, its first contact [s], the law's first
-    detection [s] (None or nan: none) and CentredSince.since [s] (nan: the run ends in contact or off centre)."""
-    recovered = contacted and math.isfinite(centred_since_s)
+    detection [s] (None or nan: none), CentredSince.since [s] (nan: the run ends in contact or off centre) and
+    the latest since that counts [s] (end_window_start: the end window must be free and centred)."""
+    recovered = contacted and math.isfinite(centred_since_s) and centred_since_s <= latest_s
     detected = None if detected_s is None or not math.isfinite(detected_s) else float(detected_s)
     return {"first_contact_s": float(first_contact_s) if contacted else None,
             "contact_detected_s": detected,

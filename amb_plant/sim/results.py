@@ -25,7 +25,7 @@ from ..model.contact import Y_TURN, hertz_of
 from ..model.events import DIVERGED, classify, episodes_as_dicts
 from ..model.frames import SyncVector, synchronous_vector
 from ..params import Config
-from .recovery import CentredSince, first_detection, recovery_keys
+from .recovery import CentredSince, end_window_start, first_detection, recovery_keys
 
 ENDS = ("completed", "interrupted", "diverged")
 
@@ -91,7 +91,9 @@ class SimResult:
                             in_contact_at_end=run[1], wall_time_s=run[2], diverged_at=self.diverged_at,
                             notes=self.notes, spinup_time=self.race_spinup_time(),
                             friction_energy=self.friction_energy,
-                            recovery=recovery_keys(run[0] > 0, first, detected, centred.since))
+                            recovery=recovery_keys(run[0] > 0, first, detected, centred.since,
+                                                   end_window_start(float(self["t"][-1]), self.cfg)
+                                                   if self.ticks else math.nan))
         return {**out, "end": self.end, "controller_law": self.law}
 
     def stator_contact_time(self) -> float:
@@ -374,4 +376,5 @@ class RunningRecord:
                          episode_count=episode_count, in_contact_at_end=in_contact_at_end, wall_time_s=wall_time_s,
                          diverged_at=diverged_at, notes=notes, stator_time=self.stator_time,
                          spinup_time=self.spinup_time, friction_energy=friction_energy,
-                         recovery=recovery_keys(episode_count > 0, first_contact_s, detected_s, self.centred.since))
+                         recovery=recovery_keys(episode_count > 0, first_contact_s, detected_s, self.centred.since,
+                                                end_window_start(self._last_tr[0], self.cfg)))
