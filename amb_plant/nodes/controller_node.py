@@ -10,6 +10,12 @@ with the stamp of the previous one is answered again with the same command (the 
 twice); a stamp earlier than the previous one means the plant was reset, and the law is reset too.
 Parameters set at run time apply at the next sample: gains and harmonic settings retune the law with
 its state kept; a new ``controller.law`` builds the new law from its initial state.
+
+A law with ``status()`` (controller.law=recovery) has its status merged into the /diagnostics values and
+its state published on amb/law_state (std_msgs/String, JSON: the sample's ``tick`` and ``t_s`` = tick /
+sim.rate_hz [s], ``law``, then the status) at the first sample and at each change of state
+(sim.recovery.LawTrace), reliable and transient local; the node's summary has the first detection's
+``contact_detected_s`` [s] (sample time) and the ``law_states`` [(t_s, state)].
 """
 
 from __future__ import annotations
@@ -23,17 +29,20 @@ from geometry_msgs.msg import Vector3Stamped
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
+from std_msgs.msg import String
 from std_srvs.srv import SetBool
 
 from amb_controller import laws
 
 from ..hil import interface as I
 from ..hil.cdr import CdrError, Vector3StampedEncoder, decode_joint_state
+from ..cli.jsonio import dumps
 from ..model.frames import phase_lag_deg
+from ..sim.recovery import LawTrace
 from .node_cli import Usage
 from .parameters import NodeParam, NodeParameters
 from .poller import Poller
-from .runtime import COMMAND_OUT, SENSOR_IN, Diagnostics, run_node, running, write_summary
+from .runtime import COMMAND_OUT, LAW_STATE_QOS, SENSOR_IN, Diagnostics, run_node, running, write_summary
 
 OWN = (
     NodeParam("mode", "lockstep", "", "the plant's sync mode: sets the QoS of amb/sensor and amb/command",
@@ -45,7 +54,7 @@ OWN = (
 USAGE = Usage(
     I.CONTROLLER_NODE, "The AMB controller: the law named by controller.law (amb_controller.laws) answering "
     "each amb/sensor sample on amb/command.", OWN,
-    tuple((t, I.TYPES[t], I.MEANING[t]) for t in (I.COMMAND, I.SYNCHRONOUS, I.HARMONIC, I.DIAGNOSTICS)),
+    tuple((t, I.TYPES[t], I.MEANING[t]) for t in (I.COMMAND, I.SYNCHRONOUS, I.HARMONIC, I.LAW_STATE, I.DIAGNOSTICS)),
     ((I.SENSOR, I.TYPES[I.SENSOR], I.MEANING[I.SENSOR]),),
     (("~/" + I.ENABLE_HARMONIC, *I.SERVICES[I.ENABLE_HARMONIC]),))
 IDLE = 0.01  # s: longest wait for a sample; then every service is polled (and a stop request seen)
@@ -61,10 +70,12 @@ class ControllerNode(Node):
         self.params = NodeParameters(self, OWN)
         self.params.listeners.append(self._on_parameters)
         self.law = laws.build(self.params.config)
+        self.trace = LawTrace(self.law, self.params.config["sim.rate_hz"])
         mode = self.params.values["mode"]
         self.pub_command = self.create_publisher(Vector3Stamped, I.COMMAND, COMMAND_OUT[mode])
         self.pub_sync = self.create_publisher(Vector3Stamped, I.SYNCHRONOUS, 10)
         self.pub_harmonic = self.create_publisher(Vector3Stamped, I.HARMONIC, 10)
+        self.pub_law_state = self.create_publisher(String, I.LAW_STATE, LAW_STATE_QOS)
         self.sub_sensor = self.create_subscription(JointState, I.SENSOR, self._on_sample, SENSOR_IN[mode], raw=True)
         self.create_service(SetBool, "~/" + I.ENABLE_HARMONIC, self._srv_enable)
         self.poller = Poller(self, exclude=(self.sub_sensor,))
@@ -82,6 +93,7 @@ class ControllerNode(Node):
         cfg = self.params.config
         if "controller.law" in names:
             self.law = laws.build(cfg)
+            self.trace = LawTrace(self.law, cfg["sim.rate_hz"])
             self.updates_seen = 0
             what = f"law {cfg['controller.law']} from its initial state"
         else:
@@ -116,6 +128,9 @@ class ControllerNode(Node):
         self.finished = True
         report = {**self.counts, **self.cpu.report(self.counts["samples"] + self.counts["repeats"]),
                   "law": self.params.config["controller.law"], "end": reason}
+        if self.trace.active:
+            report.update(contact_detected_s=self.trace.detected_s(), law_states=self.trace.timed(),
+                          law_status=self.law.status())
         self.get_logger().info(f"controller {reason}: " + ", ".join(f"{k} {v:.4g}" if isinstance(v, float) else
                                                                      f"{k} {v}" for k, v in report.items()))
         write_summary(self, report)
@@ -139,19 +154,30 @@ class ControllerNode(Node):
         self.cpu.start()
         if ns == self.last_ns:
             self.counts["repeats"] += 1
+            self.pub_command.publish(self.command)
         else:
             if ns < self.last_ns:
                 self.counts["resets"] += 1
                 self.law.reset()
+                self.trace.reset()
             self.last_ns = ns
             self.counts["samples"] += 1
             vx, vy = self.law.step(x, y, angle)
             self.command = self.encoder.encode(ns, vx, vy, 0.0)
-        self.pub_command.publish(self.command)
+            self.pub_command.publish(self.command)
+            if self.trace.observe(I.tick_of(ns, self.params.config["sim.rate_hz"])):
+                self._publish_law_state()
         h = getattr(self.law, "harmonic", None)
         if h is not None and h.updates != self.updates_seen:
             self.updates_seen = h.updates
             self._publish_harmonic(ns)
+
+    def _publish_law_state(self) -> None:
+        """amb/law_state: the latest change of the law's state (module doc), after the command went out."""
+        k = self.trace.changes[-1][0]
+        law = self.params.config["controller.law"]
+        text = dumps({"tick": k, "t_s": k * self.trace.dt, "law": law, **self.law.status()})
+        self.pub_law_state.publish(String(data=text))
 
     def _publish_harmonic(self, ns: int) -> None:
         stamp = Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
@@ -193,6 +219,9 @@ class ControllerNode(Node):
                   **self.cpu.report(answered)}
         if h is not None:
             values.update({"harmonic": h.enabled, "harmonic_u_V": abs(h.u), "synchronous_amplitude_m": abs(h.estimate)})
+        status = getattr(self.law, "status", None)
+        if callable(status):     # any law that reports its state (recovery: state, detections, times, gains)
+            values.update({f"law_{k}" if k in values else k: v for k, v in status().items()})
         self.diagnostics.publish("OK", law + (" + harmonic" if h is not None and h.enabled else ""), values)
 
     def destroy_node(self) -> None:

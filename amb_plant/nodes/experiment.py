@@ -192,6 +192,8 @@ def run_experiment(cfg: Config, mode: str = "lockstep", plant_params: dict | Non
         summary["namespace"] = ns
         if report_path.is_file():
             summary["controller_report"] = json.loads(report_path.read_text())
+            if summary["controller_report"].get("contact_detected_s") is not None:   # our law's (sim.recovery)
+                summary["contact_detected_s"] = summary["controller_report"]["contact_detected_s"]
         if mode != "internal":
             summary["controller_law"] = (f"external: {controller}" if command else "external" if no_controller
                                          else controller_label(cfg))

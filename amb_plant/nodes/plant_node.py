@@ -44,7 +44,7 @@ from .plant_services import PlantServices
 from .poller import Poller
 from .recorder import Recorder
 from .ros_port import Decimation, RosPort
-from .runtime import LATCHED, run_node, running, schedule
+from .runtime import LATCHED, LAW_STATE_QOS, run_node, running, schedule
 
 NOTE_EVERY = 5.0      # s between "waiting for a controller" log lines (the first after FIRST_NOTE s)
 FIRST_NOTE = 2.0
@@ -68,10 +68,10 @@ class PlantNode(LifecycleNode):
         self.pub_config = self.create_publisher(String, I.CONFIG, LATCHED)
         self.services_ = PlantServices(self)
         if v["bag"]:     # controller topics and /diagnostics reach the bag through subscriptions, as raw CDR
-            for msg_type, topic in ((Vector3Stamped, I.SYNCHRONOUS), (Vector3Stamped, I.HARMONIC),
-                                    (DiagnosticArray, I.DIAGNOSTICS)):
+            for msg_type, topic, qos in ((Vector3Stamped, I.SYNCHRONOUS, 100), (Vector3Stamped, I.HARMONIC, 100),
+                                         (String, I.LAW_STATE, LAW_STATE_QOS), (DiagnosticArray, I.DIAGNOSTICS, 100)):
                 name = bag_topic(topic)
-                self.create_subscription(msg_type, topic, lambda data, name=name: self._record(name, data), 100,
+                self.create_subscription(msg_type, topic, lambda data, name=name: self._record(name, data), qos,
                                          raw=True)
         self.poller = Poller(self, exclude=(self.port.sub_command,))
         self.report = PlantReport(self)

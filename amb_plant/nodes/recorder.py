@@ -18,7 +18,7 @@ from ..bag.pipe import BagPipe
 from ..params import ParameterError
 
 RECORDED = (I.SENSOR, I.COMMAND, I.CONTACT, I.STATE, I.FLASH, I.CONFIG, I.CLOCK, I.SYNCHRONOUS, I.HARMONIC,
-            I.DIAGNOSTICS)
+            I.LAW_STATE, I.DIAGNOSTICS)
 MAX_BACKLOG = 256 * 2**20   # bytes buffered in the plant while the writer is behind
 
 

@@ -33,6 +33,9 @@ from ..params import ParameterError
 RELIABLE = QoSProfile(depth=1000, reliability=QoSReliabilityPolicy.RELIABLE)
 LATCHED = QoSProfile(depth=1, reliability=QoSReliabilityPolicy.RELIABLE, durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
 NEWEST = QoSProfile(depth=1, reliability=QoSReliabilityPolicy.BEST_EFFORT)
+# amb/law_state: few messages (one per change of the law's state), none lost, a late subscriber gets them all
+LAW_STATE_QOS = QoSProfile(depth=100, reliability=QoSReliabilityPolicy.RELIABLE,
+                           durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
 # amb/sensor and amb/command by sync mode (docs/ros.md, "QoS"). Lockstep loses nothing: reliable, deep queues.
 # Realtime keeps only what is fresh: the plant offers reliable keep-last-1 (any subscriber matches) and
 # takes commands best effort (any publisher matches); the controller reads and answers best effort,

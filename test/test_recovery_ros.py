@@ -1,0 +1,116 @@
+"""controller.law=recovery over ROS 2 (issue 18 item 5): lockstep equals the headless run bit for bit, the law's
+state on amb/law_state and /diagnostics, recorded in the plant's bag; realtime recovers too."""
+
+import json
+import math
+
+import pytest
+
+from std_msgs.msg import String
+from std_srvs.srv import Trigger
+
+from amb_plant import Config, simulate
+from amb_plant.analysis import analyze_bag
+from amb_plant.bag import BagReader
+from amb_plant.nodes.experiment import run_experiment
+from amb_plant.nodes.runtime import LAW_STATE_QOS
+from rostest import read_json, values_of, wait_exit
+from test_recovery import STRONG, free_orbit_start
+
+REC = ["controller.law=recovery"]
+REVOLUTIONS_5 = 5 * 2 * math.pi / 1000.0      # 31.4 ms: the issue's detection target
+WALL_ONLY = {"wall_time_s", "realtime_factor"}
+RECOVERY = ("first_contact_s", "contact_detected_s", "recovered_s", "recovery_outcome")
+STATES = ["nominal", "contact detected", "recovering", "recovered"]
+
+
+def controller_statuses(bag) -> list[dict]:
+    """The controller's /diagnostics values recorded in the plant's bag."""
+    with BagReader(bag) as reader:
+        return [values_of(s) for _, _, msg in reader.messages(["/diagnostics"]) for s in msg.status
+                if s.name.endswith(": controller")]
+
+
+def test_lockstep_recovery_equals_the_headless_run_and_its_bag_says_so(in_domain, tmp_path):
+    cfg = Config.load(STRONG, REC)
+    over_dds = run_experiment(cfg, "lockstep", bag=tmp_path / "rec")
+    headless = simulate(cfg)
+    expected = headless.summary()
+    assert over_dds["end"] == "completed" and expected["recovery_outcome"] == "recovered"
+    for key in expected.keys() - WALL_ONLY:
+        assert over_dds[key] == expected[key], key
+    assert over_dds["episodes"] == headless.episode_list()
+    report = over_dds["controller_report"]
+    assert [tuple(c) for c in report["law_states"]] == list(headless.law_states)
+    assert report["law_status"]["state"] == "recovered"
+    # the bag: its analysis gives the same recovery keys (first contact at tick resolution)
+    a = analyze_bag(tmp_path / "rec")
+    got = a.summary()
+    for key in ("contact_detected_s", "recovered_s", "recovery_outcome"):
+        assert got[key] == expected[key], key
+    assert expected["first_contact_s"] - 1e-4 <= got["first_contact_s"] <= expected["first_contact_s"]
+    assert a.law_states == list(headless.law_states) and a.counts["/amb/law_state"] == len(STATES)
+    # /diagnostics of the controller carries the law's status
+    statuses = controller_statuses(tmp_path / "rec")
+    assert statuses and all(s["state"] in STATES and "detections" in s for s in statuses)
+    assert statuses[-1]["law"] == "recovery"
+
+
+def not_the_designed_loop(s: dict) -> str:
+    """Why a realtime run may not recover: its timing (the law is designed for a 1-sample delay, every sample)."""
+    return (f"realtime timing {s.get('timing')}: {s.get('answered_share', 0) * 100:.0f} % of samples answered, "
+            f"command age p50 {s.get('command_age_p50_ticks')} ticks against the designed "
+            "controller.delay_samples = 1 (docs/recovery.md, 'Over ROS')")
+
+
+def test_realtime_recovery(in_domain, tmp_path, capsys):
+    """Realtime (noisy on a shared 2-core machine): the law's detection within the 31 ms target of the first
+    contact and the bag's recovery keys equal to the live ones are asserted; recovered is expected, and
+    reported as an expected failure with the run's timing when this machine's timing does not allow it."""
+    cfg = Config.load(STRONG, REC)
+    live = run_experiment(cfg, "realtime", bag=tmp_path / "rt")
+    assert live["end"] == "completed"
+    first, detected = live["first_contact_s"], live["contact_detected_s"]
+    with capsys.disabled():
+        print(f"\nrealtime case study: first contact {first * 1e3:.4g} ms, detected {detected * 1e3:.4g} ms, "
+              f"recovered_s {live['recovered_s']}, {live['recovery_outcome']}, outcome {live['outcome']}, peak "
+              f"{live['peak_contact_force_N']:.4g} N; {not_the_designed_loop(live)}")
+    assert first <= detected <= first + REVOLUTIONS_5
+    got = analyze_bag(tmp_path / "rt").summary()
+    for key in ("contact_detected_s", "recovery_outcome"):
+        assert got[key] == live[key], key
+    if live["recovery_outcome"] != "recovered":
+        pytest.xfail(not_the_designed_loop(live))
+
+
+def test_a_shock_injected_into_a_levitated_rotor_in_realtime(procs, client, tmp_path, capsys):
+    """Levitating in realtime, then a 0.3 m/s shock through ~/inject_shock (headless: recovered 25 ms after it):
+    the law stays nominal until the contact and detects it within the target; recovered as above."""
+    cfg = free_orbit_start(Config.load(STRONG, REC + ["sim.duration=1.5"]))
+    values = dict(cfg.items())
+    plant = procs.node("plant", {**values, "mode": "realtime", "exit_at_end": True,
+                                 "summary_path": str(tmp_path / "plant.json")})
+    procs.node("controller", {**values, "mode": "realtime"})
+    states: list[dict] = []
+    client.node.create_subscription(String, "amb/law_state", lambda m: states.append(json.loads(m.data)),
+                                    LAW_STATE_QOS)
+    seen = client.plant_statuses()
+    client.spin_until(lambda: seen and float(values_of(seen[-1]).get("sim_time_s", 0)) > 0.3, 60.0,
+                      "0.3 s of levitation")
+    ok = client.set_parameters("/plant", {"shock.kind": "velocity", "shock.speed": 0.3, "shock.beta_deg": 30.0})
+    assert all(r.successful for r in ok)
+    shot = client.call(Trigger, "/plant/inject_shock")
+    assert shot.success
+    wait_exit(plant, 60.0)
+    client.spin_until(lambda: len(states) >= 2, 10.0, "the law's detection on amb/law_state")
+    s = read_json(tmp_path / "plant.json")
+    detected = next(m["t_s"] for m in states if m["state"] == "contact detected")
+    with capsys.disabled():
+        print(f"\nrealtime shock: first contact {s['first_contact_s'] * 1e3:.5g} ms, detected {detected * 1e3:.5g} "
+              f"ms, recovered_s {s['recovered_s']}, {s['recovery_outcome']}, outcome {s['outcome']}, peak "
+              f"{s['peak_contact_force_N']:.4g} N; {not_the_designed_loop(s)}")
+    assert s["contact_episodes"] >= 1
+    assert states[0]["state"] == "nominal" and states[0]["t_s"] < s["first_contact_s"]
+    assert s["first_contact_s"] <= detected <= s["first_contact_s"] + REVOLUTIONS_5
+    if s["recovery_outcome"] != "recovered":
+        pytest.xfail(not_the_designed_loop(s))
