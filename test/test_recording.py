@@ -42,6 +42,7 @@ def test_lockstep_bag_holds_one_sensor_and_one_command_per_tick(bags):
     n = counts(out / "mcap")
     assert n["/amb/sensor"] == n["/amb/command"] == n["/amb/contact"] == n["/amb/state"] == n["/clock"] == TICKS
     assert n["/amb/config"] == 1 and n["/amb/synchronous"] > 0 and n["/amb/flash_temperature"] > 0
+    assert n["/amb/law_state"] == 0          # the PID has no state to publish (test_recovery_ros: a law with one)
     assert summaries["mcap"]["commands"] == TICKS
 
 
@@ -49,7 +50,10 @@ def test_analysed_bag_equals_the_headless_core(bags):
     out, _ = bags
     expected = simulate(CASE).summary()
     got = analyze_bag(out / "mcap").summary()
-    for key in expected.keys() - NOT_IN_A_BAG:
+    # a bag's episodes are at tick resolution: its first contact is the start of the first tick in contact
+    tick = 1.0 / CASE["sim.rate_hz"]
+    assert expected["first_contact_s"] - tick <= got["first_contact_s"] <= expected["first_contact_s"]
+    for key in expected.keys() - NOT_IN_A_BAG - {"first_contact_s"}:
         if isinstance(expected[key], float):
             assert got[key] == pytest.approx(expected[key], rel=1e-12, abs=1e-15), key
         else:
