@@ -20,7 +20,7 @@ from ..params import Config, ParameterError
 
 INVALID = "invalid"   # the outcome of a sample whose inputs the configuration refuses (module doc): not run
 OUTPUTS = ("outcome", "stator_contact", "peak_contact_force_N", "steady_contact_force_N", "contact_episodes",
-           "max_displacement_m", "end")
+           "max_displacement_m", "end", "recovery_outcome", "first_contact_s", "contact_detected_s", "recovered_s")
 Item = tuple[int, int, dict[str, float]]  # (cell, sample index, inputs)
 
 

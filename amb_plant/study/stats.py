@@ -4,7 +4,10 @@ The probability of an event in a cell is its count over the cell's valid samples
 the configuration refused, so nothing ran), with the Wilson score interval at CONFIDENCE
 (scipy.stats.binomtest(...).proportion_ci(method="wilson")): unlike the normal approximation it stays
 inside [0, 1] and is not empty at 0 or n counts. Events: every outcome (events.OUTCOMES, which partition
-the valid samples) and stator contact, which may come with any outcome. The peak-force and episode
+the valid samples), stator contact, which may come with any outcome, and ``recovered`` (the row's
+recovery_outcome, sim.recovery: from the record, whatever the law; a row without it, of a study written
+before it, counts as not recovered). ``recovery_time_s``: p5 / p50 / p95 of recovered_s - first_contact_s [s]
+over the cell's recovered runs (``recovery_runs`` of them), beside the peak force's. The peak-force and episode
 quantiles are over the runs with a touchdown outcome: a diverged run's numbers are those of a non-finite or
 runaway state (one RK4 substep per tick: 304 kN at 0.2 ms), not of a touchdown; it is left out, and counted.
 """
@@ -23,7 +26,8 @@ from .spec import StudySpec
 
 CONFIDENCE = 0.95
 STATOR = "stator contact"
-EVENTS = (*OUTCOMES, STATOR)
+RECOVERED = "recovered"   # sim.recovery.RECOVERED
+EVENTS = (*OUTCOMES, STATOR, RECOVERED)
 QUANTILES = (5, 50, 95)   # percent: the p5 / p50 / p95 of peak force and episode count
 WIDE = 0.2                # an interval wider than this is marked in the figures
 
@@ -35,14 +39,22 @@ def wilson(k: int, n: int, confidence: float = CONFIDENCE) -> tuple[float, float
 
 
 def _hit(event: str, row: dict[str, Any]) -> bool:
+    if event == RECOVERED:
+        return row.get("recovery_outcome") == RECOVERED
     return bool(row["stator_contact"]) if event == STATOR else row["outcome"] == event
+
+
+def _quantiles(values: list[float]) -> dict[str, float | None]:
+    q = np.percentile(np.array(values, dtype=float), QUANTILES) if values else [None] * len(QUANTILES)
+    return {f"p{p}": (float(v) if v is not None else None) for p, v in zip(QUANTILES, q)}
 
 
 def cell_stats(spec: StudySpec, rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
     """One dict per cell (cell order): its axis values, ``samples`` (on disk) and ``invalid`` (of them); per
     event count, p, ci_low, ci_high over the samples - invalid valid ones (None for a cell without any); then
     p5/p50/p95 of the peak contact force [N] and episode count over ``quantile_runs`` runs, the
-    ``quantile_diverged_left_out`` diverged ones left out (module doc)."""
+    ``quantile_diverged_left_out`` diverged ones left out, and of the recovery time [s] over the
+    ``recovery_runs`` recovered ones (module doc)."""
     by_cell: list[list[dict[str, Any]]] = [[] for _ in spec.cells]
     for r in rows:
         by_cell[r["cell"]].append(r)
@@ -59,9 +71,9 @@ def cell_stats(spec: StudySpec, rows: Sequence[dict[str, Any]]) -> list[dict[str
         runs = [r for r in valid if r["outcome"] != DIVERGED]
         entry["quantile_runs"], entry["quantile_diverged_left_out"] = len(runs), n - len(runs)
         for name, key in (("peak_force_N", "peak_contact_force_N"), ("episodes", "contact_episodes")):
-            values = np.array([r[key] for r in runs], dtype=float)
-            q = np.percentile(values, QUANTILES) if runs else [None] * len(QUANTILES)
-            entry[name] = {f"p{p}": (float(v) if v is not None else None) for p, v in zip(QUANTILES, q)}
+            entry[name] = _quantiles([r[key] for r in runs])
+        times = [r["recovered_s"] - r["first_contact_s"] for r in valid if _hit(RECOVERED, r)]
+        entry["recovery_runs"], entry["recovery_time_s"] = len(times), _quantiles(times)
         out.append(entry)
     return out
 

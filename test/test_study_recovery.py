@@ -1,0 +1,51 @@
+"""Recovery in studies (issue 18 item 4): each samples.jsonl row carries the recovery keys, ``recovered`` is an
+event of each cell with its Wilson interval, and the recovery time's quantiles stand beside the peak force's."""
+
+import pytest
+
+from amb_plant.params import Config
+from amb_plant.study.runs import run_batch
+from amb_plant.study.spec import build
+from amb_plant.study.stats import EVENTS, cell_stats
+from test_recovery import STRONG
+from test_study import wilson_by_hand
+
+SPEC = build(axes=["beta=135"], vary=["mu=uniform:0.05:0.15"], samples=10)
+
+
+def rows_of(outcomes, times):
+    return [{"cell": 0, "sample": i, "outcome": "free", "stator_contact": False, "peak_contact_force_N": 1e4,
+             "contact_episodes": 2, "recovery_outcome": o, "first_contact_s": 1e-3 if o != "no contact" else None,
+             "recovered_s": None if t is None else 1e-3 + t} for i, (o, t) in enumerate(zip(outcomes, times))]
+
+
+def test_recovered_is_an_event_with_its_wilson_interval_and_recovery_time_quantiles():
+    outcomes = ["recovered"] * 7 + ["not recovered"] * 2 + ["no contact"]
+    times = [0.01 * (i + 1) for i in range(7)] + [None] * 3
+    cell, = cell_stats(SPEC, rows_of(outcomes, times))
+    assert "recovered" in EVENTS
+    e = cell["events"]["recovered"]
+    assert e["count"] == 7 and e["p"] == 0.7
+    assert (e["ci_low"], e["ci_high"]) == pytest.approx(wilson_by_hand(7, 10), abs=1e-12)
+    # recovered_s - first_contact_s over the 7 recovered runs, numpy's linear rule: p50 = 0.04 s,
+    # p5 = 0.01 + 0.3 x 0.01, p95 = 0.06 + 0.7 x 0.01
+    assert cell["recovery_runs"] == 7
+    assert cell["recovery_time_s"] == pytest.approx({"p5": 0.013, "p50": 0.04, "p95": 0.067})
+    assert cell["peak_force_N"]["p50"] == 1e4          # beside the peak force's
+
+
+def test_rows_without_recovery_keys_count_as_not_recovered():
+    rows = [{k: v for k, v in r.items() if k not in ("recovery_outcome", "recovered_s", "first_contact_s")}
+            for r in rows_of(["recovered"] * 10, [0.01] * 10)]
+    cell, = cell_stats(SPEC, rows)
+    assert cell["events"]["recovered"]["count"] == 0 and cell["recovery_runs"] == 0
+    assert cell["recovery_time_s"] == {"p5": None, "p50": None, "p95": None}
+
+
+def test_a_sample_row_carries_the_recovery_keys():
+    base = Config.load(STRONG, ["controller.law=recovery", "sim.duration=0.3"])
+    row, = run_batch(base, [(0, 0, {"initial.beta_deg": 135.0})])
+    assert row["recovery_outcome"] == "recovered" and row["contact_detected_s"] == pytest.approx(2e-4)
+    assert row["first_contact_s"] < row["contact_detected_s"] < row["recovered_s"] < 0.2
+    nominal, = run_batch(Config.load(STRONG, ["sim.duration=0.3"]), [(0, 0, {"initial.beta_deg": 135.0})])
+    assert nominal["recovery_outcome"] == "not recovered" and nominal["contact_detected_s"] is None
