@@ -49,3 +49,40 @@ def test_a_sample_row_carries_the_recovery_keys():
     assert row["first_contact_s"] < row["contact_detected_s"] < row["recovered_s"] < 0.2
     nominal, = run_batch(Config.load(STRONG, ["sim.duration=0.3"]), [(0, 0, {"initial.beta_deg": 135.0})])
     assert nominal["recovery_outcome"] == "not recovered" and nominal["contact_detected_s"] is None
+
+
+def pair_rows(nominal_outcomes, recovery_rows):
+    nom = [{"cell": 0, "sample": i, "bearing.friction": 0.1 + i, "outcome": o} for i, o in enumerate(nominal_outcomes)]
+    rec = [{"cell": 0, "sample": i, "bearing.friction": 0.1 + i, **r} for i, r in enumerate(recovery_rows)]
+    return rec, nom
+
+
+def test_pairing_counts_recoveries_of_nominal_rubs_whirls_prevented_and_false_triggers():
+    from amb_plant.study.pairs import paired
+
+    hit = {"outcome": "free", "recovery_outcome": "recovered", "first_contact_s": 0.0, "contact_detected_s": 2e-4,
+           "recovered_s": 0.03}
+    miss = {**hit, "recovery_outcome": "not recovered", "recovered_s": None}
+    false = {"outcome": "free", "recovery_outcome": "no contact", "first_contact_s": None,
+             "contact_detected_s": 0.1, "recovered_s": None}
+    whirl = {**miss, "outcome": "backward whirl"}
+    rec, nom = pair_rows(["forward rub", "bouncing", "forward rub", "backward whirl", "backward whirl", "free"],
+                         [hit, hit, miss, hit, whirl, false])
+    a = paired(rec, nom)["all"]
+    r = a["recovered_of_nominal_rub_or_bouncing"]
+    assert (r["count"], r["of"]) == (2, 3) and (r["ci_low"], r["ci_high"]) == pytest.approx(wilson_by_hand(2, 3))
+    assert (a["whirls_prevented"]["count"], a["whirls_prevented"]["of"]) == (1, 2)
+    assert a["false_triggers"] == 1 and a["no_contact"] == 1
+    assert a["detection_latency_s"]["max"] == pytest.approx(2e-4)
+    assert a["detection_to_recovered_s"]["p50"] == pytest.approx(0.03 - 2e-4)
+
+
+def test_pairing_refuses_studies_of_other_samples():
+    from amb_plant.study.pairs import paired
+
+    rec, nom = pair_rows(["free"] * 2, [{"outcome": "free"}] * 2)
+    with pytest.raises(ValueError, match="different samples"):
+        paired(rec[:1], nom)
+    nom[1]["bearing.friction"] = 9.0
+    with pytest.raises(ValueError, match="other inputs"):
+        paired(rec, nom)
