@@ -56,6 +56,15 @@ def test_lockstep_recovery_equals_the_headless_run_and_its_bag_says_so(in_domain
     assert statuses[-1]["law"] == "recovery"
 
 
+def test_internal_mode_recovery_equals_the_headless_run(in_domain):
+    cfg = Config.load(STRONG, REC)
+    internal = run_experiment(cfg, "internal")
+    expected = simulate(cfg).summary()
+    assert expected["contact_detected_s"] is not None
+    for key in expected.keys() - WALL_ONLY:
+        assert internal[key] == expected[key], key
+
+
 def not_the_designed_loop(s: dict) -> str:
     """Why a realtime run may not recover: its timing (the law is designed for a 1-sample delay, every sample)."""
     return (f"realtime timing {s.get('timing')}: {s.get('answered_share', 0) * 100:.0f} % of samples answered, "

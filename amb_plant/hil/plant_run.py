@@ -71,6 +71,7 @@ class PlantRun:
         self.failed = ""                # set when the run failed (exit code FAILED)
         self.wall = 0.0                 # wall time spent ticking [s]
         self.messages: list[str] = []   # log lines for the node (shocks applied)
+        self.law_trace = None           # internal mode: the law's state (sim.recovery.LawTrace), else None
 
     @property
     def finished(self) -> bool:
@@ -167,7 +168,8 @@ class PlantRun:
             table = p.episode_table()
             out.update(self.record.summary(p.episode_count, p.in_contact, self.wall, diverged_at=p.diverged_at,
                                            notes=self.notes, friction_energy=p.friction_energy,
-                                           first_contact_s=float(table[0, 0]) if len(table) else math.nan))
+                                           first_contact_s=float(table[0, 0]) if len(table) else math.nan,
+                                           detected_s=self.law_trace.detected_s() if self.law_trace else None))
             out["episodes"] = episodes_as_dicts(table)
         out["ticks_per_s"] = p.tick / self.wall if self.wall > 0 else 0.0
         out["shocks"] = self.shocks

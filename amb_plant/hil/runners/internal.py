@@ -26,6 +26,7 @@ class Internal:
         self.windows = Windows(settings.publish_decimation, run.n)
         self.rows = np.full((CHUNK, len(L.REC_COLUMNS)), np.nan)
         self.loop = law_loop(run.plant, run.kick_tick, run.kick)
+        run.law_trace = getattr(self.loop, "trace", None)    # a law's state: the summary's contact_detected_s
         self.started = 0.0
 
     def retune(self, cfg) -> None:
