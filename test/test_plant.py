@@ -133,5 +133,6 @@ def test_running_record_summary_equals_the_full_record():
     assert len(one.rows) == 502 < res.ticks
     args = (res.episode_count, res.in_contact_at_end, res.wall_time_s)
     full = {k: v for k, v in res.summary().items() if k not in ("end", "controller_law")}  # the runner's keys
-    work = res.friction_energy     # run-wide, from the plant (like the episode count)
-    assert one.summary(*args, friction_energy=work) == chunks.summary(*args, friction_energy=work) == full
+    # run-wide, from the plant (like the episode count): the work of friction and the first episode's start
+    kw = {"friction_energy": res.friction_energy, "first_contact_s": float(res.episodes[0, 0])}
+    assert one.summary(*args, **kw) == chunks.summary(*args, **kw) == full

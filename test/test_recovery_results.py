@@ -76,6 +76,7 @@ def test_running_record_row_by_row_and_in_chunks_agree_with_the_full_record():
     for rr in (by_row, chunked):
         s = rr.summary(1, False, 1.0, first_contact_s=episodes[0, 0])
         assert (s["recovered_s"], s["recovery_outcome"]) == (rec[31, L.R_T], "recovered")
+    assert by_row.summary(1, False, 1.0)["first_contact_s"] is None    # not given: unknown, not NaN
     c = CentredSince(cfg["c_r"])
     c.rows(rec[:20, L.R_T], rec[:20, L.R_CONTACT], rec[:20, L.R_XR], rec[:20, L.R_YR])
     assert math.isnan(c.since)        # still off centre at tick 19

@@ -51,7 +51,7 @@ def recovery_keys(contacted: bool, first_contact_s: float, detected_s: float | N
     the latest since that counts [s] (end_window_start: the end window must be free and centred)."""
     recovered = contacted and math.isfinite(centred_since_s) and centred_since_s <= latest_s
     detected = None if detected_s is None or not math.isfinite(detected_s) else float(detected_s)
-    return {"first_contact_s": float(first_contact_s) if contacted else None,
+    return {"first_contact_s": float(first_contact_s) if contacted and math.isfinite(first_contact_s) else None,
             "contact_detected_s": detected,
             "recovered_s": float(centred_since_s) if recovered else None,
             "recovery_outcome": RECOVERED if recovered else NOT_RECOVERED if contacted else NO_CONTACT}
