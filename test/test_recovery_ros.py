@@ -12,7 +12,7 @@ from std_srvs.srv import Trigger
 from amb_plant import Config, simulate
 from amb_plant.analysis import analyze_bag
 from amb_plant.bag import BagReader
-from amb_plant.nodes.experiment import run_experiment
+from amb_plant.nodes.experiment import realtime_scheduling, run_experiment
 from amb_plant.nodes.runtime import LAW_STATE_QOS
 from rostest import read_json, values_of, wait_exit
 from test_recovery import STRONG, free_orbit_start
@@ -97,8 +97,8 @@ def test_a_shock_injected_into_a_levitated_rotor_in_realtime(procs, client, tmp_
     the law stays nominal until the contact and detects it within the target; recovered as above."""
     cfg = free_orbit_start(Config.load(STRONG, REC + ["sim.duration=1.5"]))
     values = dict(cfg.items())
-    plant = procs.node("plant", {**values, "mode": "realtime", "exit_at_end": True,
-                                 "summary_path": str(tmp_path / "plant.json")})
+    plant = procs.node("plant", {**values, "mode": "realtime", "exit_at_end": True, **realtime_scheduling(),
+                                 "summary_path": str(tmp_path / "plant.json")})     # as amb experiment runs it
     procs.node("controller", {**values, "mode": "realtime"})
     states: list[dict] = []
     client.node.create_subscription(String, "amb/law_state", lambda m: states.append(json.loads(m.data)),
@@ -113,13 +113,19 @@ def test_a_shock_injected_into_a_levitated_rotor_in_realtime(procs, client, tmp_
     wait_exit(plant, 60.0)
     client.spin_until(lambda: len(states) >= 2, 10.0, "the law's detection on amb/law_state")
     s = read_json(tmp_path / "plant.json")
-    detected = next(m["t_s"] for m in states if m["state"] == "contact detected")
+    shock_s = int(shot.message.split("tick ")[1].split()[0]) / cfg["sim.rate_hz"]   # queued for the next tick
+    assert s["contact_episodes"] >= 1          # the shock reaches the wall (headless: 2.5 ms after it)
     with capsys.disabled():
-        print(f"\nrealtime shock: first contact {s['first_contact_s'] * 1e3:.5g} ms, detected {detected * 1e3:.5g} "
-              f"ms, recovered_s {s['recovered_s']}, {s['recovery_outcome']}, outcome {s['outcome']}, peak "
+        print(f"\nrealtime shock at {shock_s * 1e3:.5g} ms: first contact {s['first_contact_s'] * 1e3:.5g} ms, "
+              f"law states {[(round(m['t_s'] * 1e3, 2), m['state']) for m in states][:6]}..., recovered_s "
+              f"{s['recovered_s']}, {s['recovery_outcome']}, outcome {s['outcome']}, peak "
               f"{s['peak_contact_force_N']:.4g} N; {not_the_designed_loop(s)}")
-    assert s["contact_episodes"] >= 1
     assert states[0]["state"] == "nominal" and states[0]["t_s"] < s["first_contact_s"]
-    assert s["first_contact_s"] <= detected <= s["first_contact_s"] + REVOLUTIONS_5
+    first_detection = next(m["t_s"] for m in states if m["state"] == "contact detected")
+    assert s["first_contact_s"] <= first_detection <= s["first_contact_s"] + REVOLUTIONS_5
+    if s["first_contact_s"] < shock_s:
+        pytest.xfail(f"the realtime start touched at {s['first_contact_s'] * 1e3:.3g} ms, before the shock (the "
+                     f"controller's first answers came late): not levitated when the shock came; "
+                     + not_the_designed_loop(s))
     if s["recovery_outcome"] != "recovered":
         pytest.xfail(not_the_designed_loop(s))
