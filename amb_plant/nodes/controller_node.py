@@ -165,7 +165,7 @@ class ControllerNode(Node):
             vx, vy = self.law.step(x, y, angle)
             self.command = self.encoder.encode(ns, vx, vy, 0.0)
             self.pub_command.publish(self.command)
-            if self.trace.observe(I.tick_of(ns, self.params.config["sim.rate_hz"])):
+            if self.trace.active and self.trace.observe(I.tick_of(ns, self.params.config["sim.rate_hz"])):
                 self._publish_law_state()
         h = getattr(self.law, "harmonic", None)
         if h is not None and h.updates != self.updates_seen:
