@@ -115,15 +115,12 @@ class BagAnalysis:
         return list(self.stream.law_states)
 
     def plot_recovery(self, path: str | Path | None = None, title: str = ""):
-        """The recovery figure (plots.recovery_figure) from the trace and the recorded law states; saved to
+        """The recovery figure (plots.recovery_run_figure) from the trace and the recorded law states; saved to
         ``path`` if given, else returned."""
-        from ..sim.plots import case_text, recovery_figure, save
+        from ..sim.plots import recovery_run_figure, save
 
-        c, s = self.cfg, self._summary
         t, x, y, f = self.trace()
-        fig = recovery_figure(t, x, y, f, self.law_states, omega=c["Omega"], phi=c["phi"], c_r=c["c_r"],
-                              c_m=c["c_m"], title=f"{title or self.name}: {s['recovery_outcome']}\n{case_text(c)}",
-                              events={k: s[k] for k in ("first_contact_s", "contact_detected_s", "recovered_s")})
+        fig = recovery_run_figure(self.cfg, self._summary, t, x, y, f, self.law_states, title or self.name)
         if path is None:
             return fig
         save(fig, path)

@@ -266,3 +266,11 @@ def recovery_figure(t, x, y, f_c, states, *, omega: float, phi: float, c_r: floa
         fig.suptitle(title)
     fig.tight_layout()
     return fig
+
+
+def recovery_run_figure(cfg, summary: dict, t, x, y, f_c, states, title: str = "") -> Figure:
+    """recovery_figure of a run (headless or a bag) from its Config, its summary (the recovery times marked,
+    the outcome in the title) and its trace: t [s], x, y [m], f_c [N], the law's (t [s], state) changes."""
+    return recovery_figure(t, x, y, f_c, states, omega=cfg["Omega"], phi=cfg["phi"], c_r=cfg["c_r"], c_m=cfg["c_m"],
+                           events={k: summary[k] for k in ("first_contact_s", "contact_detected_s", "recovered_s")},
+                           title=f"{title}: {summary['recovery_outcome']}\n{case_text(cfg)}")

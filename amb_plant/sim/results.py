@@ -128,17 +128,14 @@ class SimResult:
         return None
 
     def plot_recovery(self, path: str | Path | None = None, title: str = ""):
-        """The recovery figure (plots.recovery_figure: orbit, contact force and the synchronous vector with the
-        law's states shaded and the summary's recovery times marked); saved to ``path`` if given, else
+        """The recovery figure (plots.recovery_run_figure: orbit, contact force and the synchronous vector with
+        the law's states shaded and the summary's recovery times marked); saved to ``path`` if given, else
         returned."""
-        from .plots import case_text, recovery_figure, save
+        from .plots import recovery_run_figure, save
 
-        c, s = self.cfg, self.summary()
         force = self["f_c"] if self.decimation == 1 else self["f_peak"]
-        fig = recovery_figure(self["t"], self["x_r"], self["y_r"], force, self.law_states, omega=c["Omega"],
-                              phi=c["phi"], c_r=c["c_r"], c_m=c["c_m"],
-                              events={k: s[k] for k in ("first_contact_s", "contact_detected_s", "recovered_s")},
-                              title=f"{title or self.law}: {s['recovery_outcome']}\n{case_text(c)}")
+        fig = recovery_run_figure(self.cfg, self.summary(), self["t"], self["x_r"], self["y_r"], force,
+                                  self.law_states, title or self.law)
         if path is None:
             return fig
         save(fig, path)
