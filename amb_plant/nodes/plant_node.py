@@ -316,10 +316,15 @@ class PlantNode(LifecycleNode):
 
     def destroy_node(self) -> None:
         self.poller.close()
-        super().destroy_node()
-        # rclpy's LifecycleNode holds the rcl node (so the DDS participant) in its state machine until gc frees it;
-        # left to exit(), the participant is deleted by Fast DDS's static destructors, which can crash (SIGSEGV)
+        # rclpy's LifecycleNode keeps its state machine (the lifecycle services and transition publisher, rcl
+        # entities of this node) until gc frees it: left to exit(), Fast DDS's static destructors delete them and
+        # can crash (SIGSEGV); finalized after the node, they use a finalized rcl node (an intermittent SIGSEGV
+        # at shutdown after a killed controller). So: the services' wrappers, then the state machine, then the node.
+        for service in (self._service_change_state, self._service_get_state, self._service_get_available_states,
+                        self._service_get_available_transitions, self._service_get_transition_graph):
+            self.destroy_service(service)
         self._state_machine.destroy_when_not_in_use()
+        super().destroy_node()
 
 
 def main(args: list[str] | None = None) -> int:
