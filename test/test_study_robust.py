@@ -222,3 +222,27 @@ def test_a_study_refused_before_it_starts_leaves_no_directory(tmp_path):
     with pytest.raises(StudyError, match="holds no study"):
         run_study(SPEC, BASE, tmp_path / "new", resume=True, progress=False)
     assert not (tmp_path / "new").exists()
+
+
+def test_an_interrupt_lost_in_a_finalizer_still_stops_the_study():
+    """The first SIGINT's KeyboardInterrupt raised inside a finalizer (a Dask future's __del__ during a
+    study) is ignored by Python: the study's loops then stop at their next checkpoint."""
+    import gc
+    import signal
+
+    from amb_plant.study.interrupts import checkpoint, interrupt_once
+
+    with interrupt_once():
+        handler = signal.getsignal(signal.SIGINT)
+
+        class Finalized:
+            def __del__(self):
+                handler(signal.SIGINT, None)       # as if the signal arrived here: raised, then ignored
+
+        Finalized()
+        gc.collect()
+        with pytest.raises(KeyboardInterrupt):
+            checkpoint()
+        assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN          # the next ones wait for the files
+    with interrupt_once():
+        checkpoint()                                                      # the next study starts afresh

@@ -26,6 +26,7 @@ from collections.abc import Iterator
 
 from ..params import Config
 from . import StudyFailed, runs
+from .interrupts import checkpoint
 from .runs import Item, run_batch, warm_up
 from .spec import StudyError
 
@@ -126,6 +127,7 @@ def run_tasks(client, base: Config, tasks: Iterator[list[Item]], n_workers: int,
     submit(IN_FLIGHT * n_workers)
     try:
         while not flowing.is_empty():
+            checkpoint()
             with flowing.thread_condition:  # notified as each result is queued (and fetched: with_results)
                 flowing.thread_condition.wait_for(flowing.has_ready, timeout=POLL)
             finished = flowing.next_batch(block=False)

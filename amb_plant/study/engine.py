@@ -18,10 +18,7 @@ process, without Dask (for a debugger, and the benchmark's baseline)."""
 from __future__ import annotations
 
 import math
-import signal
-import threading
 from collections.abc import Iterator, Sequence
-from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -32,6 +29,7 @@ from ..cli.options import warn
 from ..cli.jsonio import dumps
 from ..params import Config
 from . import cluster, design, figures
+from .interrupts import checkpoint, hold_interrupts, interrupt_once
 from .runs import Item, run_batch, warm_up
 from .spec import StudyError, StudySpec
 from .stats import cell_stats
@@ -95,6 +93,7 @@ def execute(spec: StudySpec, base: Config, store: Store, client=None, *, batch: 
             store.append(rows)
             if bar is not None:
                 bar.update(len(rows))
+            checkpoint()
         return
     n_workers = max(1, len(client.scheduler_info(n_workers=-1)["workers"]))
     tasks = pending(spec, store.done, batch or auto_batch(base, remaining, n_workers))
@@ -147,32 +146,6 @@ def run_study(spec: StudySpec, base: Config, out: str | Path, *, workers: int | 
     if closing:
         warn(closing)
     return result
-
-
-@contextmanager
-def interrupt_once() -> Iterator[None]:
-    """Within: the first SIGINT raises KeyboardInterrupt and makes the process ignore the next ones, so that a
-    second Ctrl-C cannot cut the writing of the partial result short (in the main thread, where Python
-    delivers signals; elsewhere nothing changes). The previous handler is restored at the end."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-
-    def stop(signum, frame):
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
-        raise KeyboardInterrupt
-
-    previous = signal.signal(signal.SIGINT, stop)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, signal.default_int_handler if previous is None else previous)
-
-
-def hold_interrupts() -> None:
-    """Ignore SIGINT from here to the end of interrupt_once (main thread only): the files are being written."""
-    if threading.current_thread() is threading.main_thread():
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def summarize(spec: StudySpec, out: Path, rows: list[dict[str, Any]], complete: bool,

@@ -1,0 +1,49 @@
+"""Ctrl-C during a study: the first SIGINT stops it, the next ones are ignored until its files are written.
+
+Python delivers a signal's KeyboardInterrupt wherever the main thread is, also inside a finalizer (a Dask
+future's ``__del__``), where it is ignored and lost; so the first SIGINT also sets ``STOP``, and the loops
+that run the samples call ``checkpoint()`` as they go: a lost interrupt still stops the study there.
+"""
+
+from __future__ import annotations
+
+import signal
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
+
+STOP = threading.Event()
+
+
+def checkpoint() -> None:
+    """KeyboardInterrupt if a SIGINT arrived within interrupt_once (module doc)."""
+    if STOP.is_set():
+        raise KeyboardInterrupt
+
+
+@contextmanager
+def interrupt_once() -> Iterator[None]:
+    """Within: the first SIGINT raises KeyboardInterrupt and makes the process ignore the next ones, so that a
+    second Ctrl-C cannot cut the writing of the partial result short (in the main thread, where Python
+    delivers signals; elsewhere nothing changes). The previous handler is restored at the end."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def stop(signum, frame):
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        STOP.set()
+        raise KeyboardInterrupt
+
+    STOP.clear()
+    previous = signal.signal(signal.SIGINT, stop)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, signal.default_int_handler if previous is None else previous)
+
+
+def hold_interrupts() -> None:
+    """Ignore SIGINT from here to the end of interrupt_once (main thread only): the files are being written."""
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
