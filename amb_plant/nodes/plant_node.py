@@ -314,6 +314,11 @@ class PlantNode(LifecycleNode):
                 self.get_logger().error(f"probe_path {self.params.values['probe_path']!r} cannot be written: {exc}")
         self.report.final(summary)
 
+    @property
+    def peer_died(self) -> bool:
+        """A controller was lost during the run: its process may have died without leaving DDS (runtime.leave_to_os)."""
+        return self.run_ is not None and bool(self.run_.protocol.losses)
+
     def destroy_node(self) -> None:
         self.poller.close()
         # rclpy's LifecycleNode keeps its state machine (the lifecycle services and transition publisher, rcl

@@ -178,7 +178,8 @@ def run_node(node_class, args: list[str] | None = None) -> int:
     --ros-args and unreadable params files are BAD_INPUT in one line.
 
     The node's ``finish(reason)`` is called on every path (idempotent) so that its summary and bag are
-    written; ``node.failed`` (a reason string, or empty) makes the exit code FAILED. An error of this
+    written; ``node.failed`` (a reason string, or empty) makes the exit code FAILED; a node whose
+    ``peer_died`` is true then exits without deleting its DDS participant (leave_to_os). An error of this
     project while the node is being built (bad parameters, a bag that exists) is BAD_INPUT.
     """
     argv = list(sys.argv if args is None else args)
@@ -224,9 +225,20 @@ def run_node(node_class, args: list[str] | None = None) -> int:
     finally:
         if node is not None:
             node.finish("interrupted")
+            if getattr(node, "peer_died", False):
+                leave_to_os(code)
             node.destroy_node()
         rclpy.try_shutdown()
     return code
+
+
+def leave_to_os(code: int) -> None:
+    """Exit with ``code`` now, leaving the DDS participant to the OS: Fast DDS 2.14 can crash (SIGSEGV, in
+    rcl_node_fini) deleting a participant whose peer was killed (seen in 1 of 3 full test runs, after a
+    SIGKILLed controller). Called once everything the node writes (summary, bag, log) is written."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
 
 
 def _failed(node, exc: BaseException) -> int:
