@@ -30,7 +30,8 @@ def test_a_tick_slower_than_the_period_is_an_error(procs, client):
     procs.node("plant", {**QUIET, "initial.x_r": -5e-4, "mode": "realtime", "wait_for_controller": False,
                          "sim.duration": 100.0,
                          "sim.substeps": 2000, "diagnostics_period": 0.2})
-    seen = plant_levels(client, until=lambda s: any(level == DiagnosticStatus.ERROR for level, _ in s))
+    seen = plant_levels(client, until=lambda s: any(level == DiagnosticStatus.ERROR and "cannot keep up" in text
+                                                    for level, text in s))
     assert any("cannot keep up" in text for level, text in seen if level == DiagnosticStatus.ERROR)
     # no tick has slack for services: the loop serves once per runners.realtime.STARVE_LIMIT anyway
     state = json.loads(client.call(Trigger, "/plant/contact_state").message)
@@ -46,7 +47,9 @@ def test_command_age_beyond_the_limit_warns_and_the_designed_delay_is_noted_once
                                  "controller.delay_samples": 0, "command_age_warn": 0.0, "diagnostics_period": 0.2,
                                  "summary_path": str(summary)})
     procs.node("controller", {**QUIET, "mode": "realtime", "controller.delay_samples": 0})
-    seen = plant_levels(client, until=lambda s: any(level == DiagnosticStatus.WARN for level, _ in s))
+    # waits for that WARN itself: on a loaded machine another one (late ticks) can come first
+    seen = plant_levels(client, until=lambda s: any(level == DiagnosticStatus.WARN and "command age above 0 ticks"
+                                                    in text for level, text in s))
     assert any("command age above 0 ticks" in text for level, text in seen if level == DiagnosticStatus.WARN)
     plant.send_signal(signal.SIGINT)
     wait_exit(plant, 30.0)
