@@ -120,12 +120,13 @@ def test_a_shock_injected_into_a_levitated_rotor_in_realtime(procs, client, tmp_
               f"law states {[(round(m['t_s'] * 1e3, 2), m['state']) for m in states][:6]}..., recovered_s "
               f"{s['recovered_s']}, {s['recovery_outcome']}, outcome {s['outcome']}, peak "
               f"{s['peak_contact_force_N']:.4g} N; {not_the_designed_loop(s)}")
-    assert states[0]["state"] == "nominal" and states[0]["t_s"] < s["first_contact_s"]
+    assert states[0]["state"] == "nominal"
     first_detection = next(m["t_s"] for m in states if m["state"] == "contact detected")
     assert s["first_contact_s"] <= first_detection <= s["first_contact_s"] + REVOLUTIONS_5
-    if s["first_contact_s"] < shock_s:
+    if s["first_contact_s"] < shock_s:        # then the law's first sample may itself come after that contact
         pytest.xfail(f"the realtime start touched at {s['first_contact_s'] * 1e3:.3g} ms, before the shock (the "
                      f"controller's first answers came late): not levitated when the shock came; "
                      + not_the_designed_loop(s))
+    assert states[0]["t_s"] < s["first_contact_s"]     # nominal while levitated, up to the shock's contact
     if s["recovery_outcome"] != "recovered":
         pytest.xfail(not_the_designed_loop(s))
