@@ -3,7 +3,7 @@ PYTHON ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
 
-.PHONY: setup demo docs docs-study test test-fast lint bench clean
+.PHONY: setup setup-view browser demo docs docs-study test test-fast lint bench clean
 
 setup: $(VENV)/.installed
 
@@ -13,6 +13,18 @@ $(VENV)/.installed: requirements.txt constraints.txt setup.py
 	$(BIN)/python -m pip install -q -r requirements.txt -c constraints.txt
 	$(BIN)/python -m pip install -q --no-deps -e .
 	touch $@
+
+# the view extra (amb view: Rerun) and its browser test's driver; Debian's chromium for that test (as root)
+setup-view: $(VENV)/.view-installed
+
+$(VENV)/.view-installed: $(VENV)/.installed requirements-view.txt constraints.txt
+	$(BIN)/python -m pip install -q -r requirements-view.txt -c constraints.txt
+	touch $@
+
+browser:
+	@command -v chromium >/dev/null 2>&1 || { [ "$$(id -u)" = 0 ] && { apt-get install -y -q chromium >/dev/null 2>&1 \
+	  || { apt-get update -q >/dev/null && apt-get install -y -q chromium >/dev/null; }; }; } \
+	  || echo "make: no chromium (apt-get install chromium as root): the live view's browser test is skipped" >&2
 
 # DDS stays on this host unless the caller says otherwise
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
@@ -48,7 +60,7 @@ docs-study: setup
 	cp out/touchdown_study/probability.png docs/img/study_probability.png
 	cp out/touchdown_study/peak_force.png docs/img/study_peak_force.png
 
-test: setup
+test: setup setup-view browser
 	$(BIN)/python -m pytest -q test
 
 # the tests that start no ROS node (physics, laws, protocol, bags, analysis): about a minute

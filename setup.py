@@ -19,6 +19,7 @@ setup(
     ],
     package_data={"amb_plant.nodes": ["fastdds.xml"]},   # the nodes' DDS profile (nodes/dds_profile.py)
     install_requires=["setuptools"],
+    extras_require={"view": ["rerun-sdk>=0.41,<0.42"]},   # amb view (docs/view.md); requirements-view.txt pins it
     zip_safe=False,
     maintainer="amb_plant maintainers",
     maintainer_email="maintainers@amb-plant.invalid",

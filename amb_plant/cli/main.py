@@ -17,6 +17,7 @@ from .jsonio import dumps
 from ..params import SCHEMA, Config, ParameterError
 from ..study import StudyError, StudyFailed
 from ..study.cli import add_parser as add_sweep_parser
+from ..view.cli import add_experiment_options as add_view_options, add_parser as add_view_parser, experiment_view
 
 END_CODES = {"completed": OK, "interrupted": INTERRUPTED, "diverged": FAILED}  # amb sim's exit code by summary end
 NODES = ("plant", "controller")
@@ -138,14 +139,19 @@ def cmd_experiment(args) -> int:
     said = [*cfg.notes, *check(cfg)]   # refused here (exit 2) before any process starts
     for line in said:
         warn(line)
+    view = None
     try:
+        view, namespace = experiment_view(args)
         summary = run_experiment(cfg, args.mode, progress=sys.stderr.isatty(), bag=args.bag,
                                  storage=args.storage, force=args.force, controller=args.controller,
-                                 no_controller=args.no_controller, namespace=args.namespace,
+                                 no_controller=args.no_controller, namespace=namespace,
                                  tolerate_controller_loss=args.tolerate_controller_loss)
     except ExperimentError as exc:
         error(exc)
         return exc.code
+    finally:
+        if view is not None and sys.exc_info()[0] is not None:
+            view.stop()
     for line in summary.get("warnings", []):
         if line not in said:
             warn(line)
@@ -157,6 +163,8 @@ def cmd_experiment(args) -> int:
                                 args.tolerate_rejected_commands)
     if why:
         (warn if code == OK else error)(why)
+    if view is not None:
+        view.hold(args.view_hold)
     return code
 
 
@@ -250,12 +258,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--tolerate-rejected-commands", action="store_true",
                    help="a run with more commands rejected than the plant's rejected_share_max (default 1 %%) is "
                         "reported (a warning), and exits 0 instead of 6")
+    add_view_options(p)
     p.set_defaults(func=cmd_experiment)
     add_analyze_parser(sub)
     add_bag_parser(sub)
     p = sub.add_parser("params", help="list every parameter, unit and allowed range")
     p.set_defaults(func=cmd_params)
     add_client_parsers(sub)
+    add_view_parser(sub)
     return ap
 
 

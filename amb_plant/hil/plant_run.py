@@ -66,7 +66,8 @@ class PlantRun:
         self.flash_table = flash_table(cfg)
         self.pending = (0.0, 0.0)       # delay 1: the command answering the previous sample
         self.queued_shock: Config | None = None
-        self.shocks = 0
+        self.shocks = 0                 # shocks injected through the service
+        self.shock_times: list[float] = []   # when every shock was applied [s]: configured and injected
         self.end_reason = ""            # set when the run ends: completed, diverged ..., stopped ...
         self.failed = ""                # set when the run failed (exit code FAILED)
         self.wall = 0.0                 # wall time spent ticking [s]
@@ -88,6 +89,7 @@ class PlantRun:
         k = self.plant.tick
         if k == self.kick_tick:
             self.plant.add_velocity(*self.kick)
+            self.shock_times.append(self.plant.t)
         if self.queued_shock is not None:
             self.apply_queued_shock()
         row = self.record.row(k)
@@ -125,6 +127,7 @@ class PlantRun:
     def apply_queued_shock(self) -> None:
         cfg, self.queued_shock = self.queued_shock, None
         self.shocks += 1
+        self.shock_times.append(self.plant.t)
         self.messages.append(f"shock at tick {self.plant.tick}: {self.plant.apply_shock(cfg)}")
 
     def shock_text(self) -> str:

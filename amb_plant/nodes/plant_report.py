@@ -17,6 +17,7 @@ from ..hil.timing import RUN_KEYS, VERDICT_LEVEL, assess
 from .runtime import LEVELS, Diagnostics, write_summary
 
 CHECK_EVERY = 5       # diagnostics periods between interference checks while ticking
+SHOCKS_LISTED = 10    # /diagnostics shock_times_s: the times of the last shocks applied [s], as JSON
 
 
 class PlantReport:
@@ -113,7 +114,9 @@ class PlantReport:
                   "in_contact": run.plant.in_contact, "contact_episodes": run.plant.episode_count,
                   "peak_contact_force_N": run.plant.peak_force, "controller_lost": p.lost,
                   "controller_lost_ticks": sum(loss.ticks for loss in p.losses),
-                  "waiting_for_controller": node.waiting, **p.counts, **node.counts, **node.interference, **values}
+                  "waiting_for_controller": node.waiting, "answered_samples": p.answered,
+                  "shock_times_s": json.dumps(run.shock_times[-SHOCKS_LISTED:]),
+                  **p.counts, **node.counts, **node.interference, **values}
         values = {k: str(v) for k, v in values.items()}
         yield True
         data = self.diagnostics.encode(level, text, values)

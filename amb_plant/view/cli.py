@@ -1,0 +1,252 @@
+"""``amb view [BAG]``: the live view of a running plant, or of a recorded bag, in Rerun's viewer (docs/view.md).
+
+Where it shows: ``--web`` serves Rerun's web viewer on http://127.0.0.1:--web-port (the URL is printed);
+otherwise Rerun's desktop viewer when there is a display ($DISPLAY or $WAYLAND_DISPLAY); ``--save FILE.rrd``
+also (or only) writes what is shown. Without a display, ``--web`` or ``--save`` is needed (exit 2).
+A live view runs until Ctrl-C or SIGTERM (exit 0); a bag's ends when it is read, and a web page then stays
+served until Ctrl-C. Nothing of this is imported by ``amb sim`` or the nodes (the ``view`` extra).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import sys
+import threading
+from pathlib import Path
+
+from ..cli.exitcodes import BAD_INPUT, NO_ANSWER, OK
+from ..cli.options import error
+
+WEB_PORT, GRPC_PORT = 9090, 9876          # Rerun's own defaults
+TIMEOUT = 10.0                            # s: the wait for a plant's amb/config
+
+
+def _port(text: str) -> int:
+    value = int(text)
+    if not 1 <= value <= 65535:
+        raise argparse.ArgumentTypeError(f"must be a TCP port, 1-65535, not {text}")
+    return value
+
+
+def _positive(text: str) -> float:
+    value = float(text)
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"must be > 0, not {text}")
+    return value
+
+
+def _speed(text: str) -> float:
+    value = float(text)
+    if not value >= 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0 (0: as fast as the bag reads), not {text}")
+    return value
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser(
+        "view", help="live view of a running plant (or a bag): orbit, contact, timing (Rerun; the view extra)",
+        description=__doc__.split("\n\n")[1], formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("bag", nargs="?", type=Path, help="a recorded bag to replay instead of a running plant")
+    p.add_argument("--namespace", metavar="NS", default="/",
+                   help="ROS namespace of the plant (default /; ROS_DOMAIN_ID as for the nodes)")
+    p.add_argument("--web", action="store_true", help="serve the view as a web page on 127.0.0.1 (headless use)")
+    p.add_argument("--web-port", type=_port, default=WEB_PORT, metavar="PORT",
+                   help=f"the web page's port on 127.0.0.1 (default {WEB_PORT})")
+    p.add_argument("--grpc-port", type=_port, default=GRPC_PORT, metavar="PORT",
+                   help=f"the viewer's data port on 127.0.0.1 (default {GRPC_PORT})")
+    p.add_argument("--save", type=Path, metavar="FILE.rrd", help="also write what is shown to this Rerun recording")
+    p.add_argument("--speed", type=_speed, default=1.0, metavar="X",
+                   help="BAG: simulated seconds per wall second (default 1: real time; 0: as fast as it reads)")
+    p.add_argument("--rate", type=_positive, default=None, metavar="HZ",
+                   help="state samples shown per simulated second, at most (default 2000)")
+    p.add_argument("--timeout", type=_positive, default=TIMEOUT, metavar="S",
+                   help=f"live: give up when no plant's amb/config arrives within S s (exit {NO_ANSWER}; "
+                        f"default {TIMEOUT:g})")
+    p.add_argument("--ready-file", type=Path, help=argparse.SUPPRESS)   # amb experiment --view: written when up
+    p.set_defaults(func=cmd_view)
+
+
+def has_display() -> bool:
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
+def cmd_view(args) -> int:
+    from ..bag import BagError
+    from .rerun_sink import RerunSink, ViewError, ViewerProcess
+
+    if args.save is not None and args.save.suffix != ".rrd":
+        error(f"--save {str(args.save)!r}: a Rerun recording is a .rrd file")
+        return BAD_INPUT
+    if args.save is not None and not args.save.resolve().parent.is_dir():
+        error(f"--save {str(args.save)!r}: directory {str(args.save.resolve().parent)!r} does not exist")
+        return BAD_INPUT
+    if args.bag is not None and not args.bag.exists():
+        error(f"bag {str(args.bag)!r} does not exist")
+        return BAD_INPUT
+    native = not args.web and has_display()
+    if not (args.web or native or args.save):
+        error("no display ($DISPLAY, $WAYLAND_DISPLAY) for Rerun's desktop viewer: use --web (the view as a page "
+              "on 127.0.0.1) or --save FILE.rrd")
+        return BAD_INPUT
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda signum, frame: stop.set())
+    viewer = sink = None
+    try:
+        if args.web or native:
+            viewer = ViewerProcess(args.web, args.grpc_port, args.web_port if args.web else None)
+        sink = RerunSink(viewer.grpc_url if viewer else None, args.save)
+        where = viewer.url if viewer and viewer.url else "Rerun's desktop viewer" if viewer else str(args.save)
+        print(f"amb view: {'bag ' + str(args.bag) if args.bag else 'namespace ' + args.namespace} -> {where}",
+              file=sys.stderr, flush=True)
+        if args.ready_file is not None:
+            args.ready_file.write_text(where + "\n")
+        if args.bag is not None:
+            summary = _replay(args, sink, stop)
+            print(f"amb view: {args.bag}: {summary.get('sim_time_s', 0):.4g} s, {summary.get('contact_episodes')} "
+                  f"contact episodes, peak {summary.get('peak_contact_force_N', float('nan')):.6g} N",
+                  file=sys.stderr)
+            sink.close()
+            sink = None
+            if viewer is not None and args.web and not stop.is_set():
+                print(f"amb view: serving {where} until Ctrl-C", file=sys.stderr, flush=True)
+                while not stop.wait(0.5) and viewer.alive():
+                    pass
+        else:
+            from ..nodes.client import NoAnswer
+
+            try:
+                from .live import follow
+                follow(args.namespace, sink, stop, args.rate, args.timeout)
+            except NoAnswer as exc:
+                error(exc)
+                return NO_ANSWER
+    except (ViewError, BagError, ValueError) as exc:
+        error(exc)
+        return BAD_INPUT
+    finally:
+        if sink is not None:
+            sink.close()
+        if viewer is not None and args.web:
+            viewer.stop()       # a desktop viewer stays open: it is the user's window now
+    return OK
+
+
+def _replay(args, sink, stop: threading.Event) -> dict:
+    from tqdm import tqdm
+
+    from .replay import replay
+
+    bar = tqdm(unit="s sim", disable=not sys.stderr.isatty(), leave=False, bar_format="{desc} {n:.3f} s simulated")
+    try:
+        def progress(t: float) -> None:
+            bar.n = t
+            bar.refresh()
+
+        return replay(args.bag, sink, args.speed, args.rate, stop.is_set, progress)
+    finally:
+        bar.close()
+
+
+class ViewOf:
+    """``amb view`` of an experiment's pair, as a process of its own (``amb experiment --view``): started
+    before the plant, up once its viewer is (``READY`` s at most), stopped with SIGINT by ``stop()``."""
+
+    READY = 60.0
+
+    def __init__(self, namespace: str, web_port: int | None, save: Path | None, env: dict | None = None):
+        import subprocess
+        import tempfile
+        import time
+
+        if web_port is None and save is None and not has_display():
+            web_port = WEB_PORT
+        self.tmp = tempfile.TemporaryDirectory(prefix="amb_view_")
+        ready = Path(self.tmp.name) / "ready"
+        cmd = [sys.executable, "-m", "amb_plant.cli", "view", "--namespace", namespace, "--timeout", "120",
+               "--ready-file", str(ready)]
+        if web_port is not None:
+            from .rerun_sink import free_port
+
+            cmd += ["--web", "--web-port", str(web_port), "--grpc-port", str(free_port())]
+        if save is not None:
+            cmd += ["--save", str(save)]
+        self.proc = subprocess.Popen(cmd, env=env, stdin=subprocess.DEVNULL)
+        deadline = time.monotonic() + self.READY
+        while not ready.is_file():
+            if self.proc.poll() is not None:
+                self.tmp.cleanup()
+                raise ViewFailed(f"amb view exited with code {self.proc.returncode} before it was up")
+            if time.monotonic() > deadline:
+                self.stop()
+                raise ViewFailed(f"amb view was not up within {self.READY:g} s")
+            time.sleep(0.1)
+        self.where = ready.read_text().strip()
+
+    def hold(self, seconds: float | None) -> None:
+        """Keep the view up ``seconds`` (None: until Enter or Ctrl-C on a terminal, else not), then stop it (a
+        web page goes with it; a desktop viewer stays open)."""
+        import subprocess
+
+        try:
+            if seconds is None and sys.stdin.isatty():
+                print(f"amb: the view stays up ({self.where}): Enter or Ctrl-C closes it", file=sys.stderr)
+                sys.stdin.readline()
+            elif seconds:
+                print(f"amb: the view stays up {seconds:g} s ({self.where})", file=sys.stderr)
+                try:
+                    self.proc.wait(seconds)
+                except subprocess.TimeoutExpired:
+                    pass
+        except KeyboardInterrupt:
+            pass
+        finally:
+            self.stop()
+
+    def stop(self) -> int:
+        import subprocess
+
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGINT)
+            try:
+                self.proc.wait(10.0)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+        self.tmp.cleanup()
+        return self.proc.returncode
+
+
+class ViewFailed(Exception):
+    """amb experiment --view: the view did not start."""
+
+
+def add_experiment_options(p: argparse.ArgumentParser) -> None:
+    """amb experiment's --view options."""
+    p.add_argument("--view", action="store_true",
+                   help=f"show the run live (amb view): Rerun's desktop viewer with a display, else the web page "
+                        f"on 127.0.0.1:{WEB_PORT}; needs the view extra")
+    p.add_argument("--view-web", type=_port, metavar="PORT", help="the live view as a web page on 127.0.0.1:PORT")
+    p.add_argument("--view-save", type=Path, metavar="FILE.rrd", help="write what the live view shows to FILE.rrd")
+    p.add_argument("--view-hold", type=float, metavar="S",
+                   help="keep the view up S s after the run (default: until Enter on a terminal, else 0)")
+
+
+def experiment_view(args) -> tuple[ViewOf | None, str | None]:
+    """amb experiment: the view its --view options ask for (None without them), up before the pair starts, and
+    the pair's namespace (the view's; --namespace as given without a view)."""
+    from ..nodes.experiment import check_namespace, default_namespace
+    from ..params import ParameterError
+
+    if not (args.view or args.view_web is not None or args.view_save is not None):
+        return None, args.namespace
+    if args.view_hold is not None and not args.view_hold >= 0:
+        raise ParameterError(f"--view-hold {args.view_hold:g}: allowed >= 0 s")
+    ns = check_namespace(args.namespace if args.namespace is not None else
+                         "/" if args.no_controller else default_namespace())
+    try:
+        return ViewOf(ns, args.view_web, args.view_save), ns
+    except ViewFailed as exc:
+        raise ParameterError(f"--view: {exc}") from None

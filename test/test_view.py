@@ -1,0 +1,263 @@
+"""The live view (issue 20): what the Scene computes against hand calculations (no ROS, no Rerun), ``amb view``'s
+bad input, a bag replayed into a recording, and the view of a running experiment as a person sees it: the web
+page in headless Chromium, its orbit and force panels drawn, the orbit's extent against the run's."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from amb_plant import Config
+from amb_plant.hil.interface import stamp_ns
+from amb_plant.view.feed import Feed
+from amb_plant.view.scene import Scene
+from rostest import ROOT, log_of
+
+CASE = ROOT / "config" / "case_study.yaml"
+RATE = 10_000.0
+
+
+def config_text(cfg: Config, **plant) -> str:
+    return json.dumps({**dict(cfg.items()), "plant": {"mode": "lockstep", **plant}})
+
+
+def scene_of(overrides=(), max_rate_hz: float = RATE, **plant) -> tuple[Scene, Config]:
+    cfg = Config.load(CASE, list(overrides))
+    scene = Scene(max_rate_hz)
+    scene.config(config_text(cfg, **plant))
+    return scene, cfg
+
+
+def test_a_synchronous_orbit_is_a_fixed_point_of_the_rotating_frame_with_its_lag():
+    """z = r e^{i(Omega t + alpha)}: eq 9 gives u + i v = r e^{i alpha} at every sample, so the synchronous
+    vector is r at angle alpha, and its lag behind the unbalance at phi = 0 is -alpha mod 360."""
+    scene, cfg = scene_of()
+    omega, r, alpha = cfg["Omega"], 0.2e-3, math.radians(30.0)
+    for k in range(500):
+        t = k / RATE
+        scene.state(stamp_ns(k, RATE), r * math.cos(omega * t + alpha), r * math.sin(omega * t + alpha), 0.0, 0.0)
+    b = scene.flush()
+    assert len(b.t) == 500 and not b.in_contact.any()
+    np.testing.assert_allclose(b.sync_mm, 0.2, rtol=1e-9)
+    np.testing.assert_allclose(b.sync_lag_deg, 330.0, atol=1e-6)
+    fixed = [0.2 * math.cos(alpha), 0.2 * math.sin(alpha)]
+    np.testing.assert_allclose(b.trail_mm, np.tile(fixed, (len(b.trail_mm), 1)), atol=1e-12)
+    revolution = 2 * math.pi / omega
+    assert b.trail_mm.shape[0] == pytest.approx(3 * revolution * RATE, abs=1)     # three revolutions
+    np.testing.assert_allclose(b.sync_vector_mm, (0.2 * math.cos(alpha), 0.2 * math.sin(alpha)), atol=1e-12)
+    np.testing.assert_allclose(b.rotor_mm[0], (0.2 * math.cos(alpha), 0.2 * math.sin(alpha)))
+
+
+def test_contact_is_the_rotor_beyond_c_r_from_the_bearing_and_samples_are_thinned_to_the_rate():
+    scene, cfg = scene_of(max_rate_hz=2000.0)
+    c_r = cfg["c_r"]
+    for k in range(10):     # the rotor 0.6 mm out; the bearing 0.05 mm (contact: 0.55 > 0.5) or 0.15 mm behind it
+        scene.state(stamp_ns(k, RATE), 1.2 * c_r, 0.0, 0.05e-3 if k < 5 else 0.15e-3, 0.0)
+    b = scene.flush()
+    np.testing.assert_allclose(b.t, [0.0, 5e-4])            # every 5th tick of 10 kHz at 2 kHz
+    assert list(b.in_contact) == [True, False]
+    np.testing.assert_allclose(b.bearing_mm[:, 0], [0.05, 0.15])
+
+
+def test_contact_force_and_the_start_of_each_episode():
+    scene, _ = scene_of()
+    shares = [0, 1, 1, 0, 0, 1, 0]
+    for k, share in enumerate(shares):
+        scene.contact(stamp_ns(k, RATE), 1000.0 * k * share, 1000.0 * k * share, float(share))
+    b = scene.flush()
+    assert [round(t * RATE) for t, _ in b.episodes] == [1, 5]
+    np.testing.assert_allclose(b.f_c_kN, [0, 1, 2, 0, 0, 5, 0])
+    assert scene.summary()["contact_episodes"] == 2
+
+
+def test_forces_are_shown_per_displayed_sample_with_the_largest_of_its_ticks():
+    scene, _ = scene_of(max_rate_hz=2000.0)
+    peaks = [1, 5, 2, 0, 0, 0, 0, 9, 0, 0]
+    for k, peak in enumerate(peaks):
+        scene.contact(stamp_ns(k, RATE), 0.5e3 * peak, 1e3 * peak, 1.0 if peak else 0.0)
+    b = scene.flush()
+    np.testing.assert_allclose(b.force_t, [0.0, 5e-4])
+    np.testing.assert_allclose(b.f_peak_kN, [5.0, 9.0])
+    np.testing.assert_allclose(b.f_c_kN, [2.5, 4.5])
+
+
+def test_windows_of_a_decimated_plant_start_a_new_episode_at_a_mark():
+    """Realtime windows of 10 ticks: a window in contact that starts off a multiple of 10 right after one in
+    contact is a new episode (the interface contract); the episode is seen one message late."""
+    scene, _ = scene_of(contact_decimation=10)
+    for k, share in ((0, 0.0), (10, 1.0), (14, 1.0), (20, 0.0), (30, 0.0)):
+        scene.contact(stamp_ns(k, RATE), 1e3 * share, 1e3 * share, share)
+    assert [round(t * RATE) for t, _ in scene.flush().episodes] == [10, 14]
+
+
+def test_timing_from_the_plant_status_and_events_once_each():
+    scene, _ = scene_of()
+    base = {"sim_time_s": "0.1", "tick": "1000", "answered_samples": "600", "window_late_share": "0.02",
+            "window_beyond_delay_share": "0.5", "window_command_age_max_ticks": "3", "shock_times_s": "[0.05]"}
+    scene.status("plant", 0, "running", base)
+    scene.status("plant", 1, "late ticks", {**base, "sim_time_s": "0.2", "tick": "2000", "answered_samples": "1100"})
+    b = scene.flush()
+    (t0, first), (t1, second) = b.timing
+    assert (t0, t1) == (0.1, 0.2) and "answered_pct" not in first
+    assert second["answered_pct"] == pytest.approx(50.0)          # 500 answers in 1000 ticks
+    assert second["late_pct"] == pytest.approx(2.0) and second["beyond_delay_pct"] == pytest.approx(50.0)
+    assert second["age_max_ticks"] == 3.0 and second["level"] == 1.0
+    texts = [text for _, _, text in b.events]
+    assert texts == ["plant: OK running", "shock at 50 ms", "plant: WARN late ticks"]
+
+
+def test_messages_before_the_config_are_kept_and_bad_ones_are_skipped():
+    class Msg:
+        def __init__(self, **kw):
+            self.__dict__.update(kw)
+
+    def stamped(k):
+        return Msg(stamp=Msg(sec=0, nanosec=stamp_ns(k, RATE)))
+
+    scene = Scene(RATE)
+    feed = Feed(scene)
+    state = Msg(header=stamped(3), name=["rotor_x", "rotor_y", "bearing_x", "bearing_y"],
+                position=[1e-4, 0.0, 0.0, 0.0])
+    feed("/amb/state", state)
+    feed("amb/state", Msg(header=stamped(4), name=["rotor_x"], position=[1e-4]))   # a joint missing
+    feed("amb/config", Msg(data="{not json"))
+    feed("amb/law_state", Msg(data="[]"))
+    assert feed.skipped == 2 and not scene.flush()             # the first state waits for amb/config
+    feed("amb/config", Msg(data=config_text(Config.load(CASE))))
+    b = scene.flush()
+    assert list(b.t) == [3 / RATE] and feed.counts["amb/state"] == 1
+    feed("amb/law_state", Msg(data=json.dumps({"t_s": 0.01, "state": "contact detected"})))
+    assert scene.flush().law == [(0.01, 1)]
+    assert feed.skipped == 3
+
+
+def amb(*args, env=None, timeout=120.0) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "amb_plant.cli", *args], capture_output=True, text=True,
+                          cwd=ROOT, env=env, timeout=timeout)
+
+
+def test_amb_view_refuses_what_it_cannot_do_in_one_line(tmp_path):
+    headless = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    for args, says in ((["view"], "no display"), (["view", "--save", str(tmp_path / "x.txt")], ".rrd file"),
+                       (["view", str(tmp_path / "nope")], "does not exist"),
+                       (["view", "--save", str(tmp_path / "no" / "x.rrd")], "does not exist"),
+                       (["view", "--web-port", "0"], "TCP port")):
+        r = amb(*args, env=headless)
+        assert r.returncode == 2 and says in r.stderr, (args, r.stderr)
+        assert len(r.stderr.strip().splitlines()) <= 2 + ("usage" in r.stderr) * 3, r.stderr
+
+
+def test_a_bag_replays_into_a_recording(tmp_path, in_domain):
+    """`amb view BAG --save` reads the recorded run through the view's scene: its summary is the run's."""
+    from amb_plant.nodes.experiment import run_experiment
+
+    cfg = Config.load(CASE, ["beta=135", "sim.duration=0.2"])
+    live = run_experiment(cfg, "lockstep", bag=tmp_path / "bag")
+    r = amb("view", str(tmp_path / "bag"), "--save", str(tmp_path / "run.rrd"), "--speed", "0")
+    assert r.returncode == 0, r.stderr
+    assert f"{live['contact_episodes']} contact episodes, peak {live['peak_contact_force_N']:.6g} N" in r.stderr
+    assert (tmp_path / "run.rrd").read_bytes()[:4] == b"RRF2"      # Rerun's recording format
+
+
+def test_a_live_view_without_a_plant_says_so(tmp_path, procs):
+    p = procs.start([sys.executable, "-m", "amb_plant.cli", "view", "--save", str(tmp_path / "x.rrd"),
+                     "--timeout", "2", "--namespace", "/nobody_here"], "view")
+    assert p.wait(60) == 7
+    assert "no /nobody_here/amb/config from a plant" in log_of(p)
+
+
+# ---------------------------------------------------------------------------------------------- the browser
+CHROMIUM = shutil.which("chromium")
+ORBIT_COLORS = ((70, 130, 230), (230, 60, 40))       # rerun_sink.FREE and CONTACT
+STATOR = (90, 90, 90)
+
+
+def near(img: np.ndarray, color, tol: float = 40.0) -> np.ndarray:
+    return np.linalg.norm(img[..., :3].astype(float) - np.array(color, dtype=float), axis=-1) < tol
+
+
+def orbit_panel(img: np.ndarray) -> tuple[float, float, float, np.ndarray]:
+    """The fixed-frame orbit panel (the layout's top left: a third of the width, three fifths of the height):
+    the c_m circle's centre and radius [px] and the mask of the orbit's points."""
+    h, w = img.shape[:2]
+    panel = img[int(0.06 * h):int(0.6 * h), :w // 3]
+    ys, xs = np.nonzero(near(panel, STATOR, 12.0))
+    if len(xs) < 50:
+        return math.nan, math.nan, math.nan, np.zeros(panel.shape[:2], bool)
+    cx, cy = (xs.min() + xs.max()) / 2, (ys.min() + ys.max()) / 2
+    radius = ((xs.max() - xs.min()) + (ys.max() - ys.min())) / 4
+    return cx, cy, radius, near(panel, ORBIT_COLORS[0]) | near(panel, ORBIT_COLORS[1])
+
+
+@pytest.mark.skipif(CHROMIUM is None and os.environ.get("AMB_BROWSER_TEST") != "required",
+                    reason="no chromium (make browser installs Debian's as root; CI requires it: .ci/run)")
+def test_the_live_view_of_an_experiment_in_a_browser(tmp_path, procs):
+    from PIL import Image
+    from playwright.sync_api import sync_playwright
+
+    from amb_plant.view.rerun_sink import free_port
+
+    assert CHROMIUM, "no chromium: make browser installs Debian's (as root)"
+    port = free_port()
+    exp = procs.start([sys.executable, "-m", "amb_plant.cli", "experiment", "--set", "beta=135", "--duration", "4",
+                       "--view-web", str(port), "--view-save", str(tmp_path / "live.rrd"), "--view-hold", "300",
+                       "--json"], "experiment")
+    deadline = time.monotonic() + 120
+    while not (url := re.search(r"http://127\.0\.0\.1:\d+/\?url=\S+", log_of(exp))):
+        assert exp.poll() is None and time.monotonic() < deadline, log_of(exp)
+        time.sleep(0.2)
+    args = ["--no-sandbox", "--disable-gpu", "--no-first-run", "--disable-background-networking",
+            "--disable-component-update", "--disable-sync", "--disable-quic", "--enable-unsafe-swiftshader",
+            "--use-angle=swiftshader"]
+    shot = tmp_path / "view.png"
+    with sync_playwright() as pw:
+        browser = pw.chromium.launch(executable_path=CHROMIUM, headless=True, args=args)
+        try:
+            page = browser.new_page(viewport={"width": 1400, "height": 800})
+            page.goto(url.group(0))
+            seen_running = False
+            while "the view stays up" not in log_of(exp):            # the run under way: data as it comes
+                page.screenshot(path=shot)
+                if orbit_panel(np.asarray(Image.open(shot)))[3].sum() > 20:
+                    seen_running = True
+                assert exp.poll() is None and time.monotonic() < deadline + 120, log_of(exp)
+                time.sleep(1.0)
+            drawn = None
+            for _ in range(60):                        # until the page has drawn the last batch: unchanged
+                time.sleep(2.0)
+                page.screenshot(path=shot)
+                now = np.asarray(Image.open(shot))
+                if drawn is not None and np.array_equal(now, drawn):
+                    break
+                drawn = now
+        finally:
+            browser.close()
+    text = log_of(exp)
+    summary = json.loads(next(line for line in text.splitlines() if line.startswith("{")))
+    img = np.asarray(Image.open(shot))
+    cx, cy, radius, orbit = orbit_panel(img)
+    ys, xs = np.nonzero(orbit)
+    assert len(xs) > 200, "the orbit panel drew no orbit"
+    extent_mm = float(np.hypot(xs - cx, ys - cy).max()) / radius * 0.8       # the c_m circle is 0.8 mm
+    max_mm = summary["max_displacement_m"] * 1e3
+    # the view shows at most 2000 samples per simulated second: its largest sample is within 5 % of the run's
+    assert 0.93 * max_mm <= extent_mm <= 1.04 * max_mm, (extent_mm, max_mm)
+    h, w = img.shape[:2]
+    force = img[int(0.06 * h):int(0.6 * h), 2 * w // 3:]                 # the contact force panel: its curve
+    assert near(force, ORBIT_COLORS[1], 60.0).sum() + near(force, (250, 150, 120), 60.0).sum() > 200
+    assert seen_running, "no orbit on the page while the experiment ran"
+    exp.send_signal(signal.SIGINT)
+    assert exp.wait(60) == 0, text
+    assert (tmp_path / "live.rrd").read_bytes()[:4] == b"RRF2"
+    if os.environ.get("AMB_VIEW_SCREENSHOT"):
+        shutil.copy(shot, os.environ["AMB_VIEW_SCREENSHOT"])
