@@ -242,6 +242,8 @@ def test_the_live_view_of_an_experiment_in_a_browser(tmp_path, procs):
                 drawn = now
         finally:
             browser.close()
+    if os.environ.get("AMB_VIEW_SCREENSHOT"):
+        shutil.copy(shot, os.environ["AMB_VIEW_SCREENSHOT"])
     text = log_of(exp)
     summary = json.loads(next(line for line in text.splitlines() if line.startswith("{")))
     img = np.asarray(Image.open(shot))
@@ -259,5 +261,62 @@ def test_the_live_view_of_an_experiment_in_a_browser(tmp_path, procs):
     exp.send_signal(signal.SIGINT)
     assert exp.wait(60) == 0, text
     assert (tmp_path / "live.rrd").read_bytes()[:4] == b"RRF2"
-    if os.environ.get("AMB_VIEW_SCREENSHOT"):
-        shutil.copy(shot, os.environ["AMB_VIEW_SCREENSHOT"])
+
+
+# ---------------------------------------------------------------------------------------------- Foxglove
+def fields_of(msgtype: str, path: list[str]) -> bool:
+    """Whether the field path (names, [i] indices dropped) exists in ROS 2 Jazzy's ``msgtype``."""
+    from rosbags.typesys import Stores, get_typestore
+
+    defs = get_typestore(Stores.ROS2_JAZZY).fielddefs
+    for name in path:
+        fields = dict(defs[msgtype][1])
+        if name not in fields:
+            return False
+        kind, spec = fields[name]
+        if kind.name == "NAME":
+            msgtype = spec
+        elif kind.name in ("SEQUENCE", "ARRAY") and spec[0][0].name == "NAME":
+            msgtype = spec[0][1]
+        else:
+            msgtype = ""
+    return True
+
+
+def test_the_foxglove_layout_is_current_and_reads_what_a_bag_records():
+    """config/foxglove_layout.json is what docs/foxglove_layout.py writes; every panel of its tree is
+    configured; every message path names a topic a plant's bag records with a field its type has, or a
+    field of one of the layout's own scripts' outputs."""
+    from amb_plant.hil import interface as I
+
+    r = subprocess.run([sys.executable, "docs/foxglove_layout.py", "--check"], cwd=ROOT, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    layout = json.loads((ROOT / "config" / "foxglove_layout.json").read_text())
+
+    def leaves(node):
+        return [node] if isinstance(node, str) else leaves(node["first"]) + leaves(node["second"])
+
+    assert sorted(leaves(layout["layout"])) == sorted(layout["configById"])
+    scripts = {}
+    for script in layout["userNodes"].values():
+        source = script["sourceCode"]
+        output = re.search(r'export const output = "([^"]+)"', source).group(1)
+        returned = re.findall(r"return \{ ?([^}]*)\}", source)[-1]
+        scripts[output] = {part.split(":")[0].strip() for part in returned.split(",")}
+        for topic in json.loads(re.search(r"export const inputs = (\[[^\]]*\])", source).group(1)):
+            assert topic.lstrip("/") in I.TYPES or topic in I.TYPES, topic
+    paths = []
+    for config in layout["configById"].values():
+        paths += [p["value"] for p in config.get("paths", [])]
+        if "xAxisPath" in config:
+            paths.append(config["xAxisPath"]["value"])
+    assert len(paths) >= 8
+    for value in paths:
+        topic = re.match(r"(/[a-z_/]+?)\.", value).group(1)
+        names = [re.sub(r"\[\d+\]$", "", part) for part in value[len(topic) + 1:].split(".")]
+        if topic in scripts:
+            assert names[0] in scripts[topic], value
+        else:
+            assert fields_of(I.TYPES[topic.lstrip("/")], names), value
+    state = next(p for p in paths if p.startswith("/amb/state.position"))
+    assert state == f"/amb/state.position[{I.STATE_JOINTS.index('rotor_y')}]"

@@ -145,7 +145,9 @@ def cmd_experiment(args) -> int:
         summary = run_experiment(cfg, args.mode, progress=sys.stderr.isatty(), bag=args.bag,
                                  storage=args.storage, force=args.force, controller=args.controller,
                                  no_controller=args.no_controller, namespace=namespace,
-                                 tolerate_controller_loss=args.tolerate_controller_loss)
+                                 tolerate_controller_loss=args.tolerate_controller_loss,
+                                 **({"plant_params": {"start_paused": True}, "after_start": view.resume_plant}
+                                    if view is not None else {}))
     except ExperimentError as exc:
         error(exc)
         return exc.code
@@ -164,7 +166,7 @@ def cmd_experiment(args) -> int:
     if why:
         (warn if code == OK else error)(why)
     if view is not None:
-        view.hold(args.view_hold)
+        view.hold(0.0 if summary.get("end") == "interrupted" else args.view_hold)
     return code
 
 

@@ -99,7 +99,7 @@ def run_experiment(cfg: Config, mode: str = "lockstep", plant_params: dict | Non
                    progress: bool = False, workdir: Path | None = None, bag: str | Path | None = None,
                    storage: str = "mcap", force: bool = False, controller: str | None = None,
                    no_controller: bool = False, namespace: str | None = None,
-                   tolerate_controller_loss: bool = False) -> dict:
+                   tolerate_controller_loss: bool = False, after_start=None) -> dict:
     """Run one experiment and return the plant's summary (``amb sim``'s keys, plus mode and ticks_per_s).
 
     plant_params: extra plant node parameters (e.g. {"timeout_policy": "zero"}). bag: record every
@@ -111,7 +111,8 @@ def run_experiment(cfg: Config, mode: str = "lockstep", plant_params: dict | Non
     run ends, the run is stopped and ExperimentError(code CONTROLLER_LOST) raised, unless
     ``tolerate_controller_loss``: then the plant runs on by its timeout_policy and the summary reports
     the loss. ROS_DOMAIN_ID and ROS_AUTOMATIC_DISCOVERY_RANGE are taken from the environment (range
-    LOCALHOST unless set).
+    LOCALHOST unless set). ``after_start``: called once the plant's process is started (``amb experiment
+    --view`` starts the plant paused and resumes it from there, once the view has it).
     """
     if mode not in MODES:
         raise ParameterError(f"--mode {mode!r} is not allowed: one of {', '.join(MODES)}")
@@ -159,7 +160,7 @@ def run_experiment(cfg: Config, mode: str = "lockstep", plant_params: dict | Non
                 try:
                     procs["controller"] = subprocess.Popen(argv, env=env, stdout=logs["controller"],
                                                            stderr=subprocess.STDOUT,
-                                                           preexec_fn=_away_from(own.get("cpu", -1)))
+                                                           preexec_fn=away_from(own.get("cpu", -1)))
                 except OSError as exc:
                     raise ParameterError(f"--controller {controller!r} cannot be started: {exc}") from None
             if no_controller:
@@ -167,6 +168,8 @@ def run_experiment(cfg: Config, mode: str = "lockstep", plant_params: dict | Non
                       f"(ROS_DOMAIN_ID={env.get('ROS_DOMAIN_ID', '0')})", file=sys.stderr)
             procs["plant"] = subprocess.Popen(node_command("plant", params, ns), env=env,
                                               stdout=logs["plant"], stderr=subprocess.STDOUT)
+            if after_start is not None:
+                after_start()
             lost = _follow(procs, cfg, progress, f"{ns.rstrip('/')}/{I.PLANT_NODE}{I.PLANT_STATUS}",
                            tolerate_controller_loss)
         except KeyboardInterrupt:
@@ -219,7 +222,7 @@ def loop_cpu() -> int:
     return cpus[-1] if len(cpus) > 1 else -1
 
 
-def _away_from(cpu: int):
+def away_from(cpu: int):
     """For a child process: the CPUs other than ``cpu`` (the plant's loop, plant parameter ``cpu``)."""
     if cpu < 0 or not os.sched_getaffinity(0) - {cpu}:
         return None

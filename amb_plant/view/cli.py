@@ -20,6 +20,8 @@ from ..cli.exitcodes import BAD_INPUT, NO_ANSWER, OK
 from ..cli.options import error
 
 WEB_PORT, GRPC_PORT = 9090, 9876          # Rerun's own defaults
+NICE = 10                                 # amb experiment --view: the view yields to the pair on a shared CPU
+SETTLE = 0.3                              # s after the view has amb/config before the plant resumes
 TIMEOUT = 10.0                            # s: the wait for a plant's amb/config
 
 
@@ -65,6 +67,7 @@ def add_parser(sub) -> None:
                    help=f"live: give up when no plant's amb/config arrives within S s (exit {NO_ANSWER}; "
                         f"default {TIMEOUT:g})")
     p.add_argument("--ready-file", type=Path, help=argparse.SUPPRESS)   # amb experiment --view: written when up
+    p.add_argument("--matched-file", type=Path, help=argparse.SUPPRESS)  # ... and when the plant's config came
     p.set_defaults(func=cmd_view)
 
 
@@ -119,7 +122,8 @@ def cmd_view(args) -> int:
 
             try:
                 from .live import follow
-                follow(args.namespace, sink, stop, args.rate, args.timeout)
+                follow(args.namespace, sink, stop, args.rate, args.timeout,
+                       on_config=(lambda: args.matched_file.write_text("matched\n")) if args.matched_file else None)
             except NoAnswer as exc:
                 error(exc)
                 return NO_ANSWER
@@ -152,28 +156,43 @@ def _replay(args, sink, stop: threading.Event) -> dict:
 
 class ViewOf:
     """``amb view`` of an experiment's pair, as a process of its own (``amb experiment --view``): started
-    before the plant, up once its viewer is (``READY`` s at most), stopped with SIGINT by ``stop()``."""
+    before the plant, up once its viewer is (``READY`` s at most), stopped with SIGINT by ``stop()``; kept
+    off CPU ``away_from`` (a realtime plant's loop) with its viewer, at nice ``NICE`` (the controller first)."""
 
     READY = 60.0
 
-    def __init__(self, namespace: str, web_port: int | None, save: Path | None, env: dict | None = None):
+    def __init__(self, namespace: str, web_port: int | None, save: Path | None, env: dict | None = None,
+                 away_from: int = -1):
         import subprocess
         import tempfile
         import time
 
+        from ..nodes.experiment import away_from as cpus_away
+        from .rerun_sink import die_with_parent
+
         if web_port is None and save is None and not has_display():
             web_port = WEB_PORT
         self.tmp = tempfile.TemporaryDirectory(prefix="amb_view_")
+        self.namespace = namespace
         ready = Path(self.tmp.name) / "ready"
+        self.matched = Path(self.tmp.name) / "matched"
         cmd = [sys.executable, "-m", "amb_plant.cli", "view", "--namespace", namespace, "--timeout", "120",
-               "--ready-file", str(ready)]
+               "--ready-file", str(ready), "--matched-file", str(self.matched)]
         if web_port is not None:
             from .rerun_sink import free_port
 
             cmd += ["--web", "--web-port", str(web_port), "--grpc-port", str(free_port())]
         if save is not None:
             cmd += ["--save", str(save)]
-        self.proc = subprocess.Popen(cmd, env=env, stdin=subprocess.DEVNULL)
+        away = cpus_away(away_from)
+
+        def child() -> None:       # off the loop's CPU, behind the controller there (nice); SIGINT (a clean
+            if away is not None:   # stop) if this process ends first
+                away()
+            os.nice(NICE)
+            die_with_parent(signal.SIGINT)
+
+        self.proc = subprocess.Popen(cmd, env=env, stdin=subprocess.DEVNULL, preexec_fn=child)
         deadline = time.monotonic() + self.READY
         while not ready.is_file():
             if self.proc.poll() is not None:
@@ -184,6 +203,25 @@ class ViewOf:
                 raise ViewFailed(f"amb view was not up within {self.READY:g} s")
             time.sleep(0.1)
         self.where = ready.read_text().strip()
+
+    def resume_plant(self) -> None:
+        """amb experiment --view (run_experiment's after_start): the plant started paused; once the view has its
+        amb/config (the view matched, so it misses no tick), resume it (~/pause false)."""
+        import time
+
+        from ..nodes.client import NoAnswer, Session
+
+        deadline = time.monotonic() + self.READY
+        while not self.matched.is_file():
+            if self.proc.poll() is not None or time.monotonic() > deadline:
+                break          # the view is gone or late: run anyway, the view sees what it gets
+            time.sleep(0.05)
+        time.sleep(SETTLE)
+        try:
+            with Session(self.namespace, self.READY) as session:
+                session.pause(False)
+        except NoAnswer as exc:
+            raise ViewFailed(f"the plant did not resume: {exc}") from None
 
     def hold(self, seconds: float | None) -> None:
         """Keep the view up ``seconds`` (None: until Enter or Ctrl-C on a terminal, else not), then stop it (a
@@ -237,7 +275,7 @@ def add_experiment_options(p: argparse.ArgumentParser) -> None:
 def experiment_view(args) -> tuple[ViewOf | None, str | None]:
     """amb experiment: the view its --view options ask for (None without them), up before the pair starts, and
     the pair's namespace (the view's; --namespace as given without a view)."""
-    from ..nodes.experiment import check_namespace, default_namespace
+    from ..nodes.experiment import check_namespace, default_namespace, loop_cpu
     from ..params import ParameterError
 
     if not (args.view or args.view_web is not None or args.view_save is not None):
@@ -247,6 +285,6 @@ def experiment_view(args) -> tuple[ViewOf | None, str | None]:
     ns = check_namespace(args.namespace if args.namespace is not None else
                          "/" if args.no_controller else default_namespace())
     try:
-        return ViewOf(ns, args.view_web, args.view_save), ns
+        return ViewOf(ns, args.view_web, args.view_save, away_from=loop_cpu() if args.mode == "realtime" else -1), ns
     except ViewFailed as exc:
         raise ParameterError(f"--view: {exc}") from None

@@ -1,4 +1,5 @@
-"""Messages into a Scene: the same for rclpy's messages (live) and rosbags' (a bag), which share field names.
+"""Messages into a Scene: the same for rclpy's messages (live), rosbags' (a bag), which share field names, and
+amb/state and amb/contact taken raw (CDR bytes, ``hil.cdr``: a third of the cost of rclpy's deserialising).
 
 ``Feed(scene, namespace)`` routes one message of a topic the view reads (``TOPICS``, relative names as in
 ``hil.interface``) to the Scene's method. A message the Scene cannot read (bad JSON, missing joints, a
@@ -11,6 +12,7 @@ import json
 import math
 
 from ..hil import interface as I
+from ..hil.cdr import decode_joint_state, decode_vector3_stamped
 from .scene import Scene
 
 TOPICS = (I.CONFIG, I.STATE, I.CONTACT, I.DIAGNOSTICS, I.LAW_STATE)
@@ -55,22 +57,28 @@ class Feed:
         self.scene.config(msg.data)
 
     def _state(self, msg) -> None:
+        if isinstance(msg, (bytes, memoryview)):          # taken raw: CDR (live)
+            stamp, names, p, _ = decode_joint_state(msg)
+        else:
+            stamp, names, p = stamp_ns(msg), msg.name, msg.position
         if self._joints is None:
-            names = list(msg.name)
+            names = list(names)
             self._joints = [names.index(j) for j in I.BODY_JOINTS]
-        p = msg.position
         i = self._joints
         values = (float(p[i[0]]), float(p[i[1]]), float(p[i[2]]), float(p[i[3]]))
         if not all(map(math.isfinite, values)):
             raise ValueError("non-finite state")
-        self.scene.state(stamp_ns(msg), *values)
+        self.scene.state(stamp, *values)
 
     def _contact(self, msg) -> None:
-        v = msg.vector
-        values = (float(v.x), float(v.y), float(v.z))
+        if isinstance(msg, (bytes, memoryview)):
+            stamp, *values = decode_vector3_stamped(msg)
+        else:
+            v = msg.vector
+            stamp, values = stamp_ns(msg), [float(v.x), float(v.y), float(v.z)]
         if not all(map(math.isfinite, values)):
             raise ValueError("non-finite contact")
-        self.scene.contact(stamp_ns(msg), *values)
+        self.scene.contact(stamp, *values)
 
     def _diagnostics(self, msg) -> None:
         for status in msg.status:

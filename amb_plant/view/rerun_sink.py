@@ -1,8 +1,9 @@
 """The live view in Rerun: the layout (a blueprint declared here), where it goes, and how a ``Batch`` is logged.
 
 Rerun (``pip install .[view]``, rerun-sdk) is imported only here and only when a view starts. The
-viewer is Rerun's own program from the wheel (``python -m rerun``), started as a process of its own with
-its servers bound to 127.0.0.1 and Rerun's usage analytics off (a config directory of its own):
+viewer is Rerun's own program from the wheel (``rerun_cli``), started as a process of its own with
+its servers bound to 127.0.0.1 and Rerun's usage analytics off (a config directory of its own); a web
+viewer ends with the process that started it, however that ends:
 
 - ``native``: Rerun's desktop viewer (needs a display), fed over gRPC on 127.0.0.1:``grpc_port``;
 - ``web``: Rerun's web viewer served on http://127.0.0.1:``web_port`` (``ViewerProcess.url``), fed over
@@ -17,6 +18,7 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import socket
 import subprocess
 import sys
@@ -61,6 +63,26 @@ def _listening(port: int) -> bool:
     with socket.socket() as s:
         s.settimeout(0.2)
         return s.connect_ex(("127.0.0.1", port)) == 0
+
+
+def viewer_binary() -> str:
+    """Rerun's viewer program in the wheel (what ``python -m rerun`` runs as a child: started directly, so that
+    stopping it stops the viewer)."""
+    rerun()
+    import rerun_cli
+
+    path = Path(rerun_cli.__file__).parent / "rerun"
+    if not path.is_file():
+        raise ViewError(f"Rerun's viewer program is not at {path}: reinstall rerun-sdk (pip install '.[view]')")
+    return str(path)
+
+
+def die_with_parent(sig: int = signal.SIGTERM) -> None:
+    """In a child process (preexec_fn): ``sig`` when its parent ends, however that ends (Linux's
+    PR_SET_PDEATHSIG): a web viewer serves its page for amb view, amb view for amb experiment."""
+    import ctypes
+
+    ctypes.CDLL(None).prctl(1, int(sig))
 
 
 def _circle(radius: float, n: int = 181) -> np.ndarray:
@@ -115,21 +137,21 @@ class ViewerProcess:
         analytics = Path(self.config_dir.name) / "rerun" / "analytics.json"
         analytics.parent.mkdir()
         analytics.write_text(json.dumps({"analytics_enabled": False}))
-        cmd = [sys.executable, "-m", "rerun", "--bind", "127.0.0.1", "--port", str(grpc_port),
-               "--hide-welcome-screen"]
+        cmd = [viewer_binary(), "--bind", "127.0.0.1", "--port", str(grpc_port), "--hide-welcome-screen"]
         if web:
             cmd += ["--serve-web", "--web-viewer-port", str(web_port)]
         env = {**os.environ, "XDG_CONFIG_HOME": self.config_dir.name, "RERUN_TELEMETRY_ENDPOINT": ""}
         self.log = tempfile.TemporaryFile()
         self.proc = subprocess.Popen(cmd, env=env, stdout=self.log, stderr=subprocess.STDOUT,
-                                     stdin=subprocess.DEVNULL, start_new_session=True)
+                                     stdin=subprocess.DEVNULL, start_new_session=True,
+                                     preexec_fn=die_with_parent if web else None)
         deadline = time.monotonic() + START_TIMEOUT
         while not (_listening(grpc_port) and (web_port is None or _listening(web_port))):
             if self.proc.poll() is not None or time.monotonic() > deadline:
                 self.log.seek(0)
                 tail = " ".join(self.log.read().decode(errors="replace").split())[-300:]
                 self.stop()
-                raise ViewError(f"Rerun's viewer did not start ({' '.join(cmd[2:])}): {tail or 'no output'}")
+                raise ViewError(f"Rerun's viewer did not start ({' '.join(cmd[1:])}): {tail or 'no output'}")
             time.sleep(0.1)
 
     @property

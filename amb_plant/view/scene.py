@@ -37,7 +37,7 @@ from ..hil.interface import tick_of
 from ..params import BY_KEY, Config
 
 TRAIL_REVOLUTIONS = 3        # the rotating frame's trail
-MAX_RATE_HZ = 2000.0         # state samples shown per simulated second, at most
+MAX_RATE_HZ = 2000.0        # state samples shown per simulated second, at most
 PENDING_MAX = 100_000        # messages kept while amb/config has not arrived
 LEVELS = ("OK", "WARN", "ERROR", "STALE")
 LAW_STATES = ("nominal", "contact detected", "recovering", "recovered")
@@ -152,7 +152,6 @@ class Scene:
         if self._wait("state", (stamp_ns, x_r, y_r, x_b, y_b)):
             return
         k = tick_of(stamp_ns, self.rate)
-        self._stream.state(k, x_r, y_r, x_b, y_b)
         if k < self._next_k:
             return
         self._next_k = k + self.step
@@ -254,7 +253,8 @@ class Scene:
         return amplitude[new] * MM, lag[new], trail, (float(np.mean(um)) * MM, float(np.mean(vm)) * MM)
 
     def summary(self) -> dict:
-        """The run's summary so far, as a bag's analysis gives it (``TouchdownStream.summary``)."""
+        """The run's contact summary so far, as a bag's analysis gives it (``TouchdownStream.summary``: peak
+        force, episodes, simulated time; the stream is fed contact only, so its orbit keys are nan)."""
         if self._stream is None:
             return {}
         self._stream.finish()
