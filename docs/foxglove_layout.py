@@ -30,8 +30,8 @@ STATE, CONTACT, CONFIG, LAW = (f"/{t}" for t in (I.STATE, I.CONTACT, I.CONFIG, I
 ROTATING, LAW_OUT = "/studio_script/amb_rotating", "/studio_script/amb_law_state"
 REACH = 1.1 * 0.8e-3      # m: the case study's c_m, with a margin
 
-ROTATING_SCRIPT = f"""// The rotating frame of eq 9 (docs/model.md): u + i v = z exp(-i Omega t), t = the state's stamp, and the
-// synchronous vector: (u, v) averaged over the revolution ending at each sample, its magnitude [m] and its
+ROTATING_SCRIPT = f"""// The rotating frame of eq 9 (docs/model.md): u + i v = z exp(-i Omega t), t = the state's stamp,
+// and the synchronous vector: (u, v) averaged over the revolution ending at each sample, its magnitude [m] and its
 // lag behind the unbalance at phi [deg, in [0, 360)], as amb_plant.model.frames.synchronous_over_time.
 export const inputs = ["{STATE}", "{CONFIG}"];
 export const output = "{ROTATING}";
@@ -62,12 +62,13 @@ export default function script(event: {{ topic: string; message: any }}): Out | 
   for (const p of recent) {{ su += p.u; sv += p.v; }}
   su /= recent.length;
   sv /= recent.length;
-  const lag = ((((omega >= 0 ? phi - Math.atan2(sv, su) : Math.atan2(sv, su) - phi) * 180) / Math.PI) % 360 + 360) % 360;
+  const angle = omega >= 0 ? phi - Math.atan2(sv, su) : Math.atan2(sv, su) - phi;
+  const lag = (((angle * 180) / Math.PI) % 360 + 360) % 360;
   return {{ u, v, sync_u: su, sync_v: sv, sync_magnitude: Math.hypot(su, sv), lag_deg: lag }};
 }}
 """
 
-LAW_SCRIPT = f"""// The controller law's state (nominal, contact detected, recovering, recovered) out of amb/law_state's JSON.
+LAW_SCRIPT = f"""// The controller law's state (nominal, contact detected, recovering, recovered), from amb/law_state.
 export const inputs = ["{LAW}"];
 export const output = "{LAW_OUT}";
 
