@@ -62,8 +62,7 @@ class Feed:
         else:
             stamp, names, p = stamp_ns(msg), msg.name, msg.position
         if self._joints is None:
-            names = list(names)
-            self._joints = [names.index(j) for j in I.BODY_JOINTS]
+            self._joints = [list(names).index(j) for j in I.BODY_JOINTS]
         i = self._joints
         values = (float(p[i[0]]), float(p[i[1]]), float(p[i[2]]), float(p[i[3]]))
         if not all(map(math.isfinite, values)):
