@@ -46,12 +46,15 @@ demo: setup
 
 # the README's and docs/'s figures and quoted numbers, from the code: the demo's figures copied into
 # docs/img, the rolling table and figure, then every quoted number put in place (docs/quoted_numbers.py;
-# test/test_quoted_numbers.py fails when one is stale). docs-study redraws the study maps (9216 runs).
-docs: demo
+# test/test_quoted_numbers.py fails when one is stale), the Foxglove layout and the live view's screenshot
+# (its browser test). docs-study redraws the study maps (9216 runs).
+docs: demo setup-view browser
 	cp out/beta135.png docs/img/ros_beta135.png
 	cp out/beta-135.png docs/img/ros_beta-135.png
 	cp out/fig4_contact_force.png out/fig5_flash.png docs/img/
 	$(BIN)/python docs/rolling_table.py
+	$(BIN)/python docs/foxglove_layout.py
+	AMB_VIEW_SCREENSHOT=docs/img/view_case_study.png $(BIN)/python -m pytest -q test/test_view.py -k browser
 	$(BIN)/python docs/quoted_numbers.py --write
 
 docs-study: setup

@@ -56,6 +56,13 @@ def test_shock_via_service_then_contact_via_service(procs, client, tmp_path):
     # 0.5 m/s from the centre reaches c_r = 0.5 mm in about 1 ms: contact starts soon after the shock tick
     shock_tick = int(shot.message.split("tick ")[1].split()[0])
     assert state["tick"] > shock_tick
+    # /diagnostics says when it came (amb view marks it) and how many samples were answered (lockstep: all)
+    seen = client.plant_statuses()
+    client.spin_until(lambda: seen and json.loads(values_of(seen[-1]).get("shock_times_s", "[]")), 30.0,
+                      "the shock on /diagnostics")
+    values = values_of(seen[-1])
+    assert json.loads(values["shock_times_s"]) == [shock_tick / 10_000.0]
+    assert 0 < int(values["answered_samples"]) <= int(values["tick"])
     paused = client.call(SetBool, "/plant/pause", SetBool.Request(data=True))
     assert paused.success and "paused" in paused.message
     assert client.call(Trigger, "/plant/reset").success
