@@ -95,7 +95,8 @@ def test_realtime_recovery(in_domain, tmp_path, capsys):
 def test_a_shock_injected_into_a_levitated_rotor_in_realtime(procs, client, tmp_path, capsys):
     """Levitating in realtime, then a 0.3 m/s shock through ~/inject_shock (headless: recovered 25 ms after it):
     the law stays nominal until the contact and detects it within the target; recovered as above."""
-    cfg = free_orbit_start(Config.load(STRONG, REC + ["sim.duration=1.5"]))
+    # 3 s of run: the parameter and service calls below take a second or more to be answered on a loaded machine
+    cfg = free_orbit_start(Config.load(STRONG, REC + ["sim.duration=3.0"]))
     values = dict(cfg.items())
     plant = procs.node("plant", {**values, "mode": "realtime", "exit_at_end": True, **realtime_scheduling(),
                                  "summary_path": str(tmp_path / "plant.json")})     # as amb experiment runs it

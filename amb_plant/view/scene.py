@@ -96,7 +96,7 @@ class Scene:
         self.cfg: Config | None = None
         self.statics: Statics | None = None
         self._pending: list[tuple] = []
-        self.dropped_before_config = 0
+        self.dropped_before_config = 0      # messages beyond PENDING_MAX before amb/config (in the summary)
         self._batch = Batch()
         self._rows: list[tuple[float, float, float, float, float]] = []   # t, x_r, y_r, x_b, y_b [s, m]
         self._forces: list[tuple[float, float, float]] = []     # t [s], f_c, peak [kN]
@@ -166,7 +166,7 @@ class Scene:
         s = self._stream
         before = (s.in_ep, s.ep_start, s.episode_count)
         s.contact(k, f_c, f_peak, share)
-        if s.in_ep and (s.ep_start, s.episode_count) != before[1:] or s.in_ep and not before[0]:
+        if s.in_ep and (not before[0] or (s.ep_start, s.episode_count) != before[1:]):     # one began
             self._batch.episodes.append((s.ep_start / self.rate, s.ep_peak * KN))
         bucket = k // self.step          # one point per displayed sample: the bucket's largest forces
         open_ = self._force_bucket
@@ -256,6 +256,6 @@ class Scene:
         """The run's contact summary so far, as a bag's analysis gives it (``TouchdownStream.summary``: peak
         force, episodes, simulated time; the stream is fed contact only, so its orbit keys are nan)."""
         if self._stream is None:
-            return {}
+            return {"dropped_before_config": self.dropped_before_config}
         self._stream.finish()
-        return self._stream.summary()
+        return {**self._stream.summary(), "dropped_before_config": self.dropped_before_config}
