@@ -167,6 +167,27 @@ def test_a_bag_replays_into_a_recording(tmp_path, in_domain):
     assert r.returncode == 0, r.stderr
     assert f"{live['contact_episodes']} contact episodes, peak {live['peak_contact_force_N']:.6g} N" in r.stderr
     assert (tmp_path / "run.rrd").read_bytes()[:4] == b"RRF2"      # Rerun's recording format
+    # at real speed the bag takes its simulated time of wall time; at half speed twice that
+    from amb_plant.view.replay import replay
+
+    class Sink:
+        def __init__(self):
+            self.runs, self.shown = 0, []
+
+        def statics(self, s):
+            self.runs += 1
+
+        def batch(self, b):
+            self.shown += list(b.t)
+
+    for speed in (1.0, 0.5):
+        sink = Sink()
+        started = time.monotonic()
+        summary = replay(tmp_path / "bag", sink, speed=speed)
+        took = time.monotonic() - started
+        assert 0.2 / speed * 0.95 <= took <= 0.2 / speed + 3.0, (speed, took)
+        assert sink.runs == 1 and max(sink.shown) == pytest.approx(0.2, abs=1e-3)
+        assert summary["contact_episodes"] == live["contact_episodes"]
 
 
 def test_a_live_view_without_a_plant_says_so(tmp_path, procs):
