@@ -61,7 +61,7 @@ def test_shock_via_service_then_contact_via_service(procs, client, tmp_path):
     client.spin_until(lambda: seen and json.loads(values_of(seen[-1]).get("shock_times_s", "[]")), 30.0,
                       "the shock on /diagnostics")
     values = values_of(seen[-1])
-    assert json.loads(values["shock_times_s"]) == [shock_tick / 10_000.0]
+    assert json.loads(values["shock_times_s"]) == [pytest.approx(shock_tick / 10_000.0, rel=1e-12)]
     assert 0 < int(values["answered_samples"]) <= int(values["tick"])
     paused = client.call(SetBool, "/plant/pause", SetBool.Request(data=True))
     assert paused.success and "paused" in paused.message
