@@ -148,10 +148,16 @@ def amb(*args, env=None, timeout=120.0) -> subprocess.CompletedProcess:
 
 def test_amb_view_refuses_what_it_cannot_do_in_one_line(tmp_path):
     headless = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    (tmp_path / "run.rrd").write_bytes(b"RRF2")
+    r = amb("view", str(tmp_path / "run.rrd"), "--web", env=headless)
+    assert r.returncode == 2 and "is a Rerun recording" in r.stderr and "rerun " in r.stderr, r.stderr
     for args, says in ((["view"], "no display"), (["view", "--save", str(tmp_path / "x.txt")], ".rrd file"),
                        (["view", str(tmp_path / "nope")], "does not exist"),
                        (["view", "--save", str(tmp_path / "no" / "x.rrd")], "does not exist"),
-                       (["view", "--web-port", "0"], "TCP port")):
+                       (["view", "--web-port", "0"], "TCP port"),
+                       (["view", str(ROOT / "docs" / "img" / "view_case_study.png"), "--save", str(tmp_path / "a.rrd")],
+                        "cannot be read"),
+                       (["view", str(tmp_path / "x.rrd.d"), "--save", str(tmp_path / "b.rrd")], "does not exist")):
         r = amb(*args, env=headless)
         assert r.returncode == 2 and says in r.stderr, (args, r.stderr)
         assert len(r.stderr.strip().splitlines()) <= 2 + ("usage" in r.stderr) * 3, r.stderr

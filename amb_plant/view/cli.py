@@ -88,6 +88,10 @@ def cmd_view(args) -> int:
     if args.bag is not None and not args.bag.exists():
         error(f"bag {str(args.bag)!r} does not exist")
         return BAD_INPUT
+    if args.bag is not None and args.bag.suffix == ".rrd":
+        error(f"{str(args.bag)!r} is a Rerun recording (amb view --save), not a bag: open it with Rerun's own viewer, "
+              f"rerun {str(args.bag)!r} (in the venv; --web-viewer for a page)")
+        return BAD_INPUT
     native = not args.web and has_display()
     if not (args.web or native or args.save):
         error("no display ($DISPLAY, $WAYLAND_DISPLAY) for Rerun's desktop viewer: use --web (the view as a page "
