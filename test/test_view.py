@@ -157,7 +157,10 @@ def test_amb_view_refuses_what_it_cannot_do_in_one_line(tmp_path):
                        (["view", "--web-port", "0"], "TCP port"),
                        (["view", str(ROOT / "docs" / "img" / "view_case_study.png"), "--save", str(tmp_path / "a.rrd")],
                         "cannot be read"),
-                       (["view", str(tmp_path / "x.rrd.d"), "--save", str(tmp_path / "b.rrd")], "does not exist")):
+                       (["view", str(tmp_path / "x.rrd.d"), "--save", str(tmp_path / "b.rrd")], "does not exist"),
+                       (["view", "--speed", "2", "--save", str(tmp_path / "c.rrd")], "--speed is for a bag"),
+                       (["view", str(tmp_path), "--timeout", "3", "--web"], "--timeout is for a live view"),
+                       (["experiment", "--view-hold", "3"], "--view-hold is for a view")):
         r = amb(*args, env=headless)
         assert r.returncode == 2 and says in r.stderr, (args, r.stderr)
         assert len(r.stderr.strip().splitlines()) <= 2 + ("usage" in r.stderr) * 3, r.stderr

@@ -51,19 +51,19 @@ def add_parser(sub) -> None:
         "view", help="live view of a running plant (or a bag): orbit, contact, timing (Rerun; the view extra)",
         description=__doc__.split("\n\n")[1], formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("bag", nargs="?", type=Path, help="a recorded bag to replay instead of a running plant")
-    p.add_argument("--namespace", metavar="NS", default="/",
-                   help="ROS namespace of the plant (default /; ROS_DOMAIN_ID as for the nodes)")
+    p.add_argument("--namespace", metavar="NS",
+                   help="live: ROS namespace of the plant (default /; ROS_DOMAIN_ID as for the nodes)")
     p.add_argument("--web", action="store_true", help="serve the view as a web page on 127.0.0.1 (headless use)")
-    p.add_argument("--web-port", type=_port, default=WEB_PORT, metavar="PORT",
-                   help=f"the web page's port on 127.0.0.1 (default {WEB_PORT})")
+    p.add_argument("--web-port", type=_port, metavar="PORT",
+                   help=f"the web page's port on 127.0.0.1 (default {WEB_PORT}; implies --web)")
     p.add_argument("--grpc-port", type=_port, default=GRPC_PORT, metavar="PORT",
                    help=f"the viewer's data port on 127.0.0.1 (default {GRPC_PORT})")
     p.add_argument("--save", type=Path, metavar="FILE.rrd", help="also write what is shown to this Rerun recording")
-    p.add_argument("--speed", type=_speed, default=1.0, metavar="X",
+    p.add_argument("--speed", type=_speed, metavar="X",
                    help="BAG: simulated seconds per wall second (default 1: real time; 0: as fast as it reads)")
     p.add_argument("--rate", type=_positive, default=None, metavar="HZ",
                    help="state samples shown per simulated second, at most (default 2000)")
-    p.add_argument("--timeout", type=_positive, default=TIMEOUT, metavar="S",
+    p.add_argument("--timeout", type=_positive, metavar="S",
                    help=f"live: give up when no plant's amb/config arrives within S s (exit {NO_ANSWER}; "
                         f"default {TIMEOUT:g})")
     p.add_argument("--ready-file", type=Path, help=argparse.SUPPRESS)   # amb experiment --view: written when up
@@ -75,10 +75,30 @@ def has_display() -> bool:
     return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
 
+def _given(args) -> str | None:
+    """The option given that does not apply (a bag's to a live view, a live view's to a bag), else None; the
+    defaults filled in."""
+    live, bag = (("--namespace", args.namespace), ("--timeout", args.timeout)), (("--speed", args.speed),)
+    for option, value in (live if args.bag is not None else bag):
+        if value is not None:
+            return (f"{option} is for a live view, not a bag" if args.bag is not None
+                    else f"{option} is for a bag (amb view BAG), not a live view")
+    args.namespace = args.namespace or "/"
+    args.timeout = TIMEOUT if args.timeout is None else args.timeout
+    args.speed = 1.0 if args.speed is None else args.speed
+    args.web = args.web or args.web_port is not None
+    args.web_port = WEB_PORT if args.web_port is None else args.web_port
+    return None
+
+
 def cmd_view(args) -> int:
     from ..bag import BagError
     from .rerun_sink import RerunSink, ViewError, ViewerProcess
 
+    wrong = _given(args)
+    if wrong:
+        error(wrong)
+        return BAD_INPUT
     if args.save is not None and args.save.suffix != ".rrd":
         error(f"--save {str(args.save)!r}: a Rerun recording is a .rrd file")
         return BAD_INPUT
@@ -283,6 +303,8 @@ def experiment_view(args) -> tuple[ViewOf | None, str | None]:
     from ..params import ParameterError
 
     if not (args.view or args.view_web is not None or args.view_save is not None):
+        if args.view_hold is not None:
+            raise ParameterError("--view-hold is for a view: give --view, --view-web or --view-save")
         return None, args.namespace
     if args.view_hold is not None and not args.view_hold >= 0:
         raise ParameterError(f"--view-hold {args.view_hold:g}: allowed >= 0 s")
