@@ -268,17 +268,11 @@ class ViewOf:
             self.stop()
 
     def stop(self) -> int:
-        import subprocess
+        from ..nodes.experiment import stop
 
-        if self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGINT)
-            try:
-                self.proc.wait(10.0)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait()
+        code = stop(self.proc)          # SIGINT, then SIGKILL: as the pair's processes
         self.tmp.cleanup()
-        return self.proc.returncode
+        return code
 
 
 class ViewFailed(Exception):

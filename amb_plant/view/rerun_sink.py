@@ -170,13 +170,9 @@ class ViewerProcess:
         return self.proc.poll() is None
 
     def stop(self) -> None:
-        if self.proc.poll() is None:
-            self.proc.terminate()
-            try:
-                self.proc.wait(5.0)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait()
+        from ..nodes.experiment import stop
+
+        stop(self.proc, signal.SIGTERM)
         self.log.close()
         self.config_dir.cleanup()
 
