@@ -242,15 +242,15 @@ class Scene:
         [mm] and lag [deg] per new sample, the rotating-frame trail [mm] and the newest (u, v) [mm]."""
         both = np.vstack((self._tail, txy))
         revolution = 2.0 * math.pi / abs(self.omega) if self.omega else math.inf
-        self._tail = both[both[:, 0] > both[-1, 0] - TRAIL_REVOLUTIONS * revolution]
+        age = both[-1, 0] - both[:, 0]
+        kept = age < TRAIL_REVOLUTIONS * revolution
+        self._tail = both[kept]
         # the average needs one revolution before the first new sample
         _, amplitude, lag = synchronous_over_time(both[:, 0], both[:, 1], both[:, 2], self.omega, self.phi)
         new = slice(len(both) - len(txy), None)
-        u, v = to_rotating(self._tail[:, 0], self._tail[:, 1], self._tail[:, 2], self.omega)
-        trail = np.column_stack((u, v)) * MM
-        last = both[both[:, 0] > both[-1, 0] - revolution]
-        um, vm = to_rotating(last[:, 0], last[:, 1], last[:, 2], self.omega)
-        return amplitude[new] * MM, lag[new], trail, (float(np.mean(um)) * MM, float(np.mean(vm)) * MM)
+        uv = np.column_stack(to_rotating(both[:, 0], both[:, 1], both[:, 2], self.omega)) * MM
+        um, vm = uv[age < revolution].mean(axis=0)
+        return amplitude[new] * MM, lag[new], uv[kept], (float(um), float(vm))
 
     def summary(self) -> dict:
         """The run's contact summary so far, as a bag's analysis gives it (``TouchdownStream.summary``: peak
