@@ -7,7 +7,13 @@ coefficient u [V] with the open-loop gain T [m/V] of the synchronous vector to u
 
     u <- u - alpha T^{-1} c,        |u| <= limit,
 
-which is a Newton step on c = c_0 + T u scaled by alpha. T is the open-loop gain matrix, a real 2x2
+which is a Newton step on c = c_0 + T u scaled by alpha. The voltage applied moves linearly from the
+coefficient in use to the new u over the next period, never in a step: above the rigid-body mode
+(Omega >> omega_n) a step of the synchronous force excites that mode by about Omega / omega_n times the
+steady change it aims at (a 0.5 V step threw the strong AMB's 0.22 mm orbit out to 0.28 mm). With the
+ramp the error e_k = u_k - u* on a quasi-static plant obeys e_{k+1} = e_k - alpha (w e_k + (1 - w) e_{k-1}),
+w = (P + 1) / (2 P) for P samples per update (the ramp's mean over the revolution after an update), which
+converges for 0 < alpha < 2. T is the open-loop gain matrix, a real 2x2
 map from (Re u, Im u) to (Re c, Im c); for an isotropic bearing it has the form [[a, -b], [b, a]] and is
 given as the complex number a + i b. For the system without contact T comes from
 linear theory (amb_controller.design.open_loop_gain). The iteration contracts by |1 - alpha T_true / T|
@@ -28,7 +34,8 @@ class SynchronousCompensator:
     period: samples per update (one
     revolution is best: the mean over it rejects everything but the synchronous component);
     limit: bound on |u| [V]. ``enabled`` can be switched at any sample; when off, the demodulated
-    estimate keeps being updated but u is frozen and not applied.
+    estimate keeps being updated but u is frozen and not applied; switched on again, the voltage
+    ramps from zero to u over one period. ``applied`` is the coefficient in use [V].
     """
 
     def __init__(self, gain, alpha: float, period: int, limit: float, enabled: bool = False):
@@ -46,6 +53,9 @@ class SynchronousCompensator:
 
     def reset(self) -> None:
         self.u = 0j                 # harmonic voltage coefficient [V]
+        self.applied = 0j           # coefficient in use [V], ramping towards u
+        self._from = 0j             # coefficient in use when the ramp began [V]
+        self._ramp = 0              # samples into the ramp
         self.estimate = 0j          # last synchronous vector c = u_r + i v_r [m]
         self.updates = 0
         self._acc = 0j
@@ -65,9 +75,15 @@ class SynchronousCompensator:
                 e = self.estimate
                 u = self.u - self.alpha * complex(p * e.real + q * e.imag, r * e.real + s * e.imag)
                 self.u = u if abs(u) <= self.limit else u * (self.limit / abs(u))
+                self._from, self._ramp = self.applied, 0
         if not self.enabled:
+            self.applied = self._from = 0j
+            self._ramp = 0
             return 0.0, 0.0
-        v = self.u * rot
+        if self._ramp < self.period:
+            self._ramp += 1
+            self.applied = self._from + (self.u - self._from) * (self._ramp / self.period)
+        v = self.applied * rot
         return v.real, v.imag
 
 

@@ -48,6 +48,7 @@ class AMBController:
             h.period, h._acc, h._n = n.period, 0j, 0
         if abs(h.u) > h.limit:
             h.u *= h.limit / abs(h.u)
+            h._from, h._ramp = h.applied, 0
 
     def step(self, x: float, y: float, angle: float) -> tuple[float, float]:
         vx, vy = self.pid.step(x, y)

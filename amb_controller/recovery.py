@@ -19,7 +19,10 @@ mass centre slowed (docs/recovery.md: the derivation and the capacity it needs, 
 
 Synchronous-harmonic compensation, when configured, runs only in ``nominal`` and ``recovered``: in
 contact the response's phase is off by more than 90 deg and the compensator would drive harder contact
-(harmonic module doc); its voltage is held, not applied, while recovering.
+(harmonic module doc); its voltage is held, not applied, while recovering, and ramps back in over one
+revolution in ``recovered``. It is what brings a rotor of large unbalance within c_r/2 after the hand-back:
+above the rigid-body mode the nominal PID's free orbit is about 1.05 e, outside c_r/2 once e > 0.24 mm
+(config/strong_amb.yaml carries it, within the strong AMB's stability bound: docs/recovery.md).
 
 Hand-back: once the rotor has stayed within c_r/2 of the centre for ``dwell`` seconds, or after ``hold``
 seconds at the recovery gains (the damping also acts on the free unbalance orbit, c Omega |z_free| ~ 2 kN,

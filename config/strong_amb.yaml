@@ -40,6 +40,11 @@ controller:
   derivative_tau: 5.0e-5    # [s]
   integral_limit: 5.0       # [V]
   delay_samples: 1
+  # unbalance compensation (amb_controller.harmonic), held in contact by the recovery law; gain and limit
+  # below the strong AMB's stability bound (docs/recovery.md: the AMB's negative stiffness grows with V_c^2)
+  harmonic: true
+  harmonic_gain: 0.1         # alpha per revolution
+  harmonic_limit: 2.5        # |u| [V]
   # controller.law=recovery: gains while recovering, design_pd for 1 MN/m and 10 kN s/m at 223.6 rad/s
   recovery_kp: 13574.5      # [V/m]
   recovery_kd: 14.762       # [V s/m]

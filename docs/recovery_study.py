@@ -63,7 +63,11 @@ def one(cfg: Config) -> dict:
     return out
 
 
+EXTRA: list[str] = []     # --set KEY=VALUE, applied to both laws of every pair
+
+
 def pair(base: Path, over: list[str]) -> tuple[dict, dict]:
+    over = over + EXTRA
     return (one(Config.load(base, over + ["controller.law=pid"])),
             one(Config.load(base, over + ["controller.law=recovery"])))
 
@@ -149,6 +153,7 @@ def false_triggers(a) -> None:
                 f"shock.speed={rng.uniform(0.0, a.vmax)}", f"shock.beta_deg={rng.uniform(-180, 180)}",
                 f"shock.time={rng.uniform(0.02, 0.1)}", f"sensor.noise={rng.uniform(0, 2e-6)}",
                 f"sensor.seed={i + 1000 * a.seed}", f"rotor.eccentricity={0.2e-3 + 0.02e-3 * rng.standard_normal()}"]
+        over += EXTRA
         cfg = free_orbit_start(Config.load(STRONG, over))
         law = laws.build(cfg)
         r = simulate(cfg, law)
@@ -163,6 +168,8 @@ def false_triggers(a) -> None:
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="a setting for both laws of every pair (repeatable)")
     sub = p.add_subparsers(dest="what", required=True)
     u = sub.add_parser("uncertain")
     u.add_argument("--seed", type=int, default=2026)
@@ -181,6 +188,7 @@ def main() -> None:
     f.add_argument("--seed", type=int, default=11)
     f.add_argument("--vmax", type=float, default=0.12)
     a = p.parse_args()
+    EXTRA[:] = a.set
     {"uncertain": uncertain, "capacity": capacity, "false-triggers": false_triggers}[a.what](a)
 
 

@@ -3,6 +3,7 @@
 import cmath
 import math
 
+import numpy as np
 import pytest
 
 from amb_controller import AMBController, SynchronousCompensator
@@ -91,3 +92,32 @@ def test_no_contact_gains_drive_a_synchronous_rub_into_harder_contact():
     on = simulate(CFG, controller=AMBController.from_config(CFG.with_values({"controller.harmonic": True}))).summary()
     assert on["outcome"] == "forward rub"
     assert on["steady_contact_force_N"] > 1.02 * off["steady_contact_force_N"]
+
+
+def test_the_applied_voltage_ramps_and_converges_as_the_recurrence_says():
+    """On a quasi-static linear plant z_k = (c_0 + T a_{k-1}) e^{i theta_k} (a: the coefficient applied at the
+    sample before), the applied coefficient never steps (each sample moves it by at most
+    |u_new - u_old| / period) and the error e_k = u_k - u* follows, by hand, the mean of the ramp over a
+    revolution: e_{k+1} = e_k - alpha (w e_k + (1 - w) e_{k-1}), w = (P + 1) / (2 P)."""
+    P, alpha, T, c0 = 50, 0.5, 4e-5 - 4e-6j, 2e-4 + 1e-4j
+    comp = SynchronousCompensator(T, alpha, P, limit=1e3, enabled=True)
+    u_star = -c0 / T
+    us, applied, a = [comp.u], [], 0j
+    for k in range(40 * P):
+        angle = 0.37 * k
+        z = (c0 + T * a) * cmath.exp(1j * angle)
+        before = comp.u
+        hx, hy = comp.step(z.real, z.imag, angle)
+        a = comp.applied
+        applied.append(a)
+        assert complex(hx, hy) == pytest.approx(a * cmath.exp(1j * angle), abs=1e-12)
+        if comp.u != before:
+            us.append(comp.u)
+    steps = np.abs(np.diff(applied))
+    assert steps.max() <= abs(us[1] - us[0]) / P * (1 + 1e-9)
+    e, w = [u - u_star for u in us], (P + 1) / (2 * P)
+    expect = [e[0], e[0] * (1 - alpha)]          # the first revolution ran with nothing applied
+    for _ in range(len(e) - 2):
+        expect.append(expect[-1] - alpha * (w * expect[-1] + (1 - w) * expect[-2]))
+    assert np.allclose(e, expect, rtol=1e-9, atol=1e-9 * abs(u_star))
+    assert abs(e[-1]) < 1e-6 * abs(u_star)

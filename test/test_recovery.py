@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from amb_controller import laws
-from amb_controller.design import dynamic_stiffness, synchronous_response
+from amb_controller.design import dynamic_stiffness, open_loop_gain, synchronous_response
 from amb_controller.pid import PIDGains
 from amb_controller.recovery import DETECTED, NOMINAL, RECOVERED, RECOVERING, RecoveryLaw
 from amb_plant import Config, simulate
@@ -146,3 +146,26 @@ def test_hold_ends_the_recovery_gains_when_the_rotor_is_not_centred():
     assert law.state == DETECTED
     law.step(between, 0.0, 0.0)
     assert law.state == RECOVERING
+
+
+@pytest.mark.parametrize("shock", [[], ["shock.kind=velocity", "shock.speed=0.4", "shock.time=0.4",
+                                        "shock.beta_deg=60"]])
+def test_the_e_tail_recovers_within_c_r_over_2_only_with_the_unbalance_compensation(shock):
+    """e = 0.25 mm: by linear theory the nominal PID's free orbit |X| lies outside c_r / 2 (no law that hands
+    back to the bare PID can be recovered in the strict sense), and the compensation at its limit brings it
+    to |X| - limit |T| inside. The record agrees: the case study's touchdown (or a shock into the levitated,
+    compensated rotor) is recovered within 0.5 s of the detection with the compensation, never without."""
+    over = ["controller.law=recovery", "sim.duration=1.0", "rotor.eccentricity=2.5e-4"] + shock
+    cfg = Config.load(STRONG, over)
+    lin = linearise(cfg["c_m"], cfg["amb.k_m"], cfg["amb.k_f"], cfg["amb.bias_voltage"])
+    g = PIDGains.from_config(cfg)
+    D = dynamic_stiffness(g, lin.k_v, lin.k_s, cfg["Omega"], cfg["controller.delay_samples"])
+    X = abs(synchronous_response(cfg["m_r"], cfg["e"], cfg["Omega"], cfg["phi"], D))
+    T = abs(open_loop_gain(g, lin.k_v, lin.k_s, cfg["m_r"], cfg["Omega"], cfg["controller.delay_samples"]))
+    assert X > cfg["c_r"] / 2 > X - cfg["controller.harmonic_limit"] * T
+    for harmonic, recovers in ((True, True), (False, False)):
+        c = cfg.with_values({"controller.harmonic": harmonic})
+        r, law = run(free_orbit_start(c) if shock else c)
+        assert r.summary()["contact_episodes"] > 0 and r.summary()["outcome"] == "free"
+        t_rec, t_det = recovered_from_record(r, cfg["c_r"]), law.status()["first_contact_detected_s"]
+        assert (t_rec - t_det <= 0.5) is recovers, (harmonic, t_rec, t_det)
