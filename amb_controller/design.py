@@ -63,3 +63,14 @@ def open_loop_gain(gains: PIDGains, k_v: float, k_s: float, mass: float, omega: 
     so T = -k_v H / (D - m omega^2) with H = hold_and_delay."""
     d = dynamic_stiffness(gains, k_v, k_s, omega, delay)
     return -k_v * hold_and_delay(omega, gains.dt, delay) / (d - mass * omega**2)
+
+
+def design_for(cfg, stiffness: float, damping: float, omega: float, delay: int) -> PIDGains:
+    """design_pd for the AMB, integral gain, filter, rate and clamps of an amb_plant Config, for a command that
+    acts ``delay`` samples after its sample (the designed delay, or the command age a realtime pair measures)."""
+    from amb_plant.model.magnetic import linearise
+
+    lin = linearise(cfg["c_m"], cfg["amb.k_m"], cfg["amb.k_f"], cfg["amb.bias_voltage"])
+    return design_pd(stiffness, damping, omega, lin.k_v, lin.k_s, ki=cfg["controller.ki"],
+                     derivative_tau=cfg["controller.derivative_tau"], dt=1.0 / cfg["sim.rate_hz"],
+                     u_max=cfg["amb.bias_voltage"], integral_limit=cfg["controller.integral_limit"], delay=delay)

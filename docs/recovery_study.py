@@ -3,6 +3,11 @@
     .venv/bin/python docs/recovery_study.py uncertain --seed 2026 --samples 20 --V 0.2
     .venv/bin/python docs/recovery_study.py capacity --fsat 3000,5000,7500,10000,20000 --samples 20
     .venv/bin/python docs/recovery_study.py false-triggers --runs 500 --seed 11 --vmax 0.12
+    .venv/bin/python docs/recovery_study.py checks
+    .venv/bin/python docs/recovery_study.py grid --V 0.1,0.2,0.3
+    .venv/bin/python docs/recovery_study.py realtime --seeds 5
+    .venv/bin/python docs/recovery_study.py gains --delay 3
+    .venv/bin/python docs/recovery_study.py compensation --limit 2,2.5,3,4 --e 0.16e-3,0.2e-3,0.23e-3,0.26e-3
 
 Each sample runs under the nominal PID and under controller.law=recovery with the same inputs. "recovered"
 (strict) is read off the record: from some time within 0.5 s of the law's detection the rotor never touches
@@ -21,10 +26,12 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from amb_controller import laws  # noqa: E402
-from amb_controller.design import design_pd, dynamic_stiffness, synchronous_response  # noqa: E402
+from amb_controller.design import (design_for, design_pd, dynamic_stiffness, open_loop_gain,  # noqa: E402
+                                   synchronous_response)
 from amb_controller.pid import PIDGains  # noqa: E402
 from amb_plant import Config, simulate  # noqa: E402
 from amb_plant.model.magnetic import linearise  # noqa: E402
+from amb_plant.sim.imitated_pair import ImitatedPair  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 STRONG = ROOT / "config" / "strong_amb.yaml"
@@ -166,6 +173,94 @@ def false_triggers(a) -> None:
     print(f"{a.runs} runs: {never} never touch, false triggers {false}; {touched} touch, {detected} detected")
 
 
+CHECKS = {"case study": [], "sensor noise 2 um": ["sensor.noise=2e-6", "sensor.seed=1"],
+          "sensor noise 5 um": ["sensor.noise=5e-6", "sensor.seed=1"],
+          "sensor offsets +5 um, -5 um": ["sensor.offset_x=5e-6", "sensor.offset_y=-5e-6"],
+          "rolling-element bearing": ["bearing.model=rolling"],
+          "rolling, mu 0.3": ["bearing.model=rolling", "bearing.friction=0.3"]}
+
+
+def checks(a) -> None:
+    """The case study (beta +135 deg, V 0.2 m/s) under both laws, and its variations."""
+    print("| variation | nominal law | recovery law | peak, nominal / recovery [kN] | detected [ms] | "
+          "recovered (strict) [ms after detection] |\n|---|---|---|---|---|---|")
+    for name, over in CHECKS.items():
+        n, rc = pair(STRONG, over + [f"sim.duration={a.duration}"])
+        print(f"| {name} | {n['outcome']} | {rc['outcome']} | {n['peak'] / 1e3:.1f} / {rc['peak'] / 1e3:.1f} | "
+              f"{rc['detected'] * 1e3:.1f} | {rc['strict_s'] * 1e3:.1f} |", flush=True)
+
+
+def grid(a) -> None:
+    """beta (24 values) x V with the case study's inputs otherwise."""
+    print("| V [m/s] | beta [deg] | nominal law | recovery law | detected after first contact [ms] | "
+          "recovered (strict) [ms after detection] |\n|---|---|---|---|---|---|")
+    for V in a.V:
+        for beta in range(-180, 166, 15):
+            n, rc = pair(STRONG, [f"initial.speed={V}", f"initial.beta_deg={beta}", f"sim.duration={a.duration}"])
+            print(f"| {V} | {beta:+d} | {n['outcome']} | {rc['outcome']} | "
+                  f"{(rc['detected'] - rc['first_contact']) * 1e3:.2f} | {rc['strict_s'] * 1e3:.1f} |", flush=True)
+
+
+def gains_for(cfg: Config, delay: int) -> list[str]:
+    """The nominal (1 MN/m, 1000 N s/m) and recovery (1e4 N s/m) gains at 223.6 rad/s for ``delay`` ticks."""
+    g, r = design_for(cfg, 1e6, 1e3, 223.6, delay), design_for(cfg, 1e6, 1e4, 223.6, delay)
+    return [f"controller.kp={g.kp:.6g}", f"controller.kd={g.kd:.6g}", f"controller.recovery_kp={r.kp:.6g}",
+            f"controller.recovery_kd={r.kd:.6g}"]
+
+
+def gains(a) -> None:
+    print(" ".join(f"--set {item}" for item in gains_for(Config.load(STRONG), a.delay)))
+
+
+REALTIME_LAGS = [1] * 16 + [2] * 2 + [3] + [4]     # command age p50 2, p99 5 ticks, as measured in realtime here
+
+
+def realtime(a) -> None:
+    """The case study under the recovery law with a realtime pair's timing imitated headless
+    (amb_plant.sim.imitated_pair): answered share x command age, gains designed for 1-3 ticks, with and
+    without stepping the law through the missed samples."""
+    print("| answered | command age | gains designed for | catch-up | recovered (strict) within 0.5 s | "
+          "time to recover after detection [ms] | contact episodes |\n|---|---|---|---|---|---|---|")
+    base = Config.load(STRONG)
+    for answered, lag, age in ((1.0, 1, "2"), (0.93, REALTIME_LAGS, "2 (p99 5)"), (0.8, REALTIME_LAGS, "2 (p99 5)"),
+                               (0.7, 1, "2")):
+        for delay in (1, 3):
+            for catch_up in (0, 8):
+                cfg = Config.load(STRONG, ["controller.law=recovery", f"sim.duration={a.duration}"]
+                                  + gains_for(base, delay) + EXTRA)
+                times, eps = [], []
+                for seed in range(1, a.seeds + 1):
+                    law = laws.build(cfg)
+                    r = simulate(cfg, ImitatedPair(law, answered=answered, lag=lag, seed=seed, catch_up=catch_up))
+                    times.append(recovered_time(r, cfg["c_r"]) - law.status()["first_contact_detected_s"])
+                    eps.append(r.summary()["contact_episodes"])
+                ok = [t for t in times if t <= 0.5]
+                span = f"{min(ok) * 1e3:.0f}-{max(ok) * 1e3:.0f}" if ok else ""
+                print(f"| {answered:g} | {age} | {delay} | {'yes' if catch_up else 'no'} | {len(ok)} of {len(times)} | "
+                      f"{span} | {min(eps)}-{max(eps)} |", flush=True)
+
+
+def compensation(a) -> None:
+    """The unbalance compensation from the nominal PID's free orbit (no contact to start with): outcome, the
+    largest radius and the final orbit's against the linear prediction |c_0| - limit |T|."""
+    print("| limit [V] | e [mm] | outcome | largest radius [mm] | final orbit [mm] | linear prediction [mm] |\n"
+          "|---|---|---|---|---|---|")
+    for limit in a.limit:
+        for e in a.e:
+            cfg = free_orbit_start(Config.load(STRONG, [f"controller.harmonic_limit={limit}", f"rotor.eccentricity={e}",
+                                                        f"sim.duration={a.duration}"] + EXTRA))
+            r = simulate(cfg, laws.build(cfg))
+            rad = np.hypot(r["x_r"], r["y_r"])
+            lin = linearise(cfg["c_m"], cfg["amb.k_m"], cfg["amb.k_f"], cfg["amb.bias_voltage"])
+            g = PIDGains.from_config(cfg)
+            D = dynamic_stiffness(g, lin.k_v, lin.k_s, cfg["Omega"], cfg["controller.delay_samples"])
+            c0 = abs(synchronous_response(cfg["m_r"], e, cfg["Omega"], cfg["phi"], D))
+            T = abs(open_loop_gain(g, lin.k_v, lin.k_s, cfg["m_r"], cfg["Omega"], cfg["controller.delay_samples"]))
+            tail = rad[r["t"] > r["t"][-1] - 0.1].max()
+            print(f"| {limit:g} | {e * 1e3:g} | {r.summary()['outcome']} | {rad.max() * 1e3:.3f} | {tail * 1e3:.3f} | "
+                  f"{max(c0 - limit * T, 0.0) * 1e3:.3f} |", flush=True)
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
@@ -187,9 +282,24 @@ def main() -> None:
     f.add_argument("--runs", type=int, default=500)
     f.add_argument("--seed", type=int, default=11)
     f.add_argument("--vmax", type=float, default=0.12)
+    k = sub.add_parser("checks")
+    k.add_argument("--duration", type=float, default=1.0)
+    b = sub.add_parser("grid")
+    b.add_argument("--V", type=lambda s: [float(v) for v in s.split(",")], default=[0.1, 0.2, 0.3])
+    b.add_argument("--duration", type=float, default=1.0)
+    rt = sub.add_parser("realtime")
+    rt.add_argument("--seeds", type=int, default=5)
+    rt.add_argument("--duration", type=float, default=1.0)
+    gs = sub.add_parser("gains")
+    gs.add_argument("--delay", type=int, default=3)
+    h = sub.add_parser("compensation")
+    h.add_argument("--limit", type=lambda s: [float(v) for v in s.split(",")], default=[2.0, 2.5, 3.0, 4.0])
+    h.add_argument("--e", type=lambda s: [float(v) for v in s.split(",")], default=[0.16e-3, 0.2e-3, 0.23e-3, 0.26e-3])
+    h.add_argument("--duration", type=float, default=1.0)
     a = p.parse_args()
     EXTRA[:] = a.set
-    {"uncertain": uncertain, "capacity": capacity, "false-triggers": false_triggers}[a.what](a)
+    {"uncertain": uncertain, "capacity": capacity, "false-triggers": false_triggers,
+     "compensation": compensation, "checks": checks, "grid": grid, "realtime": realtime, "gains": gains}[a.what](a)
 
 
 if __name__ == "__main__":

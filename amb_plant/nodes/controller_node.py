@@ -33,6 +33,7 @@ from std_msgs.msg import String
 from std_srvs.srv import SetBool
 
 from amb_controller import laws
+from amb_controller.catch_up import CatchUp
 
 from ..hil import interface as I
 from ..hil.cdr import CdrError, Vector3StampedEncoder, decode_joint_state
@@ -48,6 +49,9 @@ OWN = (
     NodeParam("mode", "lockstep", "", "the plant's sync mode: sets the QoS of amb/sensor and amb/command",
               choices=("lockstep", "realtime"), read_only=True),
     NodeParam("diagnostics_period", 1.0, "s", "wall time between /diagnostics messages", lo=0.01, hi=3600.0),
+    NodeParam("catch_up", 8, "samples", "ticks missed since the last sample (realtime) that the law is stepped "
+              "through, interpolated, before it answers the newest (amb_controller.catch_up; 0 = none)",
+              lo=0, hi=1000, read_only=True),
     NodeParam("summary_path", "", "", "write the controller's counts and CPU use as JSON here when it ends "
               "(empty = do not)"),
 )
@@ -83,6 +87,7 @@ class ControllerNode(Node):
         self.encoder = Vector3StampedEncoder("")
         self.command = b""
         self.last_ns = -1
+        self.catch_up = CatchUp(self.params.values["catch_up"])
         self.updates_seen = 0
         self.counts = {"samples": 0, "rejected_samples": 0, "resets": 0, "repeats": 0, "retunes": 0}
         self.last_report = (time.perf_counter(), 0)
@@ -126,7 +131,8 @@ class ControllerNode(Node):
         if self.finished:
             return
         self.finished = True
-        report = {**self.counts, **self.cpu.report(self.counts["samples"] + self.counts["repeats"]),
+        report = {**self.counts, "caught_up_ticks": self.catch_up.stepped,
+                  **self.cpu.report(self.counts["samples"] + self.counts["repeats"]),
                   "law": self.params.config["controller.law"], "end": reason}
         if self.trace.active:
             report.update(contact_detected_s=self.trace.detected_s(), law_states=self.trace.timed(),
@@ -160,12 +166,14 @@ class ControllerNode(Node):
                 self.counts["resets"] += 1
                 self.law.reset()
                 self.trace.reset()
+                self.catch_up.reset()
             self.last_ns = ns
             self.counts["samples"] += 1
-            vx, vy = self.law.step(x, y, angle)
+            tick = I.tick_of(ns, self.params.config["sim.rate_hz"])
+            vx, vy = self.catch_up.step(self.law, tick, x, y, angle)
             self.command = self.encoder.encode(ns, vx, vy, 0.0)
             self.pub_command.publish(self.command)
-            if self.trace.active and self.trace.observe(I.tick_of(ns, self.params.config["sim.rate_hz"])):
+            if self.trace.active and self.trace.observe(tick):
                 self._publish_law_state()
         h = getattr(self.law, "harmonic", None)
         if h is not None and h.updates != self.updates_seen:
@@ -215,7 +223,8 @@ class ControllerNode(Node):
         now, answered = time.perf_counter(), self.counts["samples"] + self.counts["repeats"]
         t0, n0 = self.last_report
         self.last_report = (now, answered)
-        values = {**self.counts, "answers_per_s": (answered - n0) / (now - t0), "law": law,
+        values = {**self.counts, "caught_up_ticks": self.catch_up.stepped,
+                  "answers_per_s": (answered - n0) / (now - t0), "law": law,
                   **self.cpu.report(answered)}
         if h is not None:
             values.update({"harmonic": h.enabled, "harmonic_u_V": abs(h.u), "synchronous_amplitude_m": abs(h.estimate)})

@@ -1,0 +1,56 @@
+"""A realtime pair imitated headless: a controller that answers only some of the samples, late.
+
+Over DDS at 10 kHz on a loaded machine a controller answers a share of the samples (``answered_share``
+in a realtime run's summary) and its commands reach the plant some ticks later than designed
+(``command_age_p50_ticks`` beyond ``controller.delay_samples``). ``ImitatedPair`` is a controller for
+``simulate(cfg, controller)`` with that timing, so a law meant for real time can be tried headless, run
+for run reproducibly, before it meets DDS:
+
+- each tick's sample is answered with probability ``answered`` (numpy default_rng(``seed``));
+- an answer arrives ``lag`` ticks after the plant's designed delay (an int, or a sequence: one drawn per
+  answer); the plant holds the command of the newest sample among those that have arrived, as the
+  realtime plant does (a command older than the one held is dropped);
+- with ``catch_up`` > 0 the law is stepped through the samples it missed (amb_controller.catch_up), as the
+  controller node does by default.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from amb_controller.catch_up import CatchUp, Law
+
+
+class ImitatedPair:
+    """``__call__(sample) -> (V_cx, V_cy)`` [V]: ``law`` answering with the timing of a realtime pair."""
+
+    def __init__(self, law: Law, *, answered: float, lag: int | Sequence[int] = 0, seed: int = 0,
+                 catch_up: int = 0):
+        if not 0.0 < answered <= 1.0:
+            raise ValueError(f"answered = {answered!r} is out of range: allowed (0, 1]")
+        lags = [lag] if isinstance(lag, int) else list(lag)
+        if not lags or min(lags) < 0:
+            raise ValueError(f"lag = {lag!r} is out of range: allowed ticks >= 0 (an int or a non-empty sequence)")
+        self.law, self.answered, self.lags = law, float(answered), lags
+        self.rng = np.random.default_rng(seed)
+        self.catch_up = CatchUp(catch_up)
+        self.pending: list[tuple[int, int, tuple[float, float]]] = []    # (arrival tick, sample tick, command)
+        self.command, self.held = (0.0, 0.0), -1
+        self.answers = 0
+
+    def __call__(self, sample) -> tuple[float, float]:
+        k = sample.tick
+        if self.rng.random() < self.answered:
+            cmd = self.catch_up.step(self.law, k, sample.x, sample.y, sample.spin_angle)
+            lag = self.lags[0] if len(self.lags) == 1 else int(self.rng.choice(self.lags))
+            self.pending.append((k + lag, k, cmd))
+            self.answers += 1
+        if self.pending and min(p[0] for p in self.pending) <= k:
+            arrived = [p for p in self.pending if p[0] <= k]
+            self.pending = [p for p in self.pending if p[0] > k]
+            _, tick, cmd = max(arrived, key=lambda p: p[1])
+            if tick > self.held:
+                self.command, self.held = cmd, tick
+        return self.command
