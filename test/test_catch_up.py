@@ -7,10 +7,9 @@ import pytest
 
 from amb_controller import laws
 from amb_controller.catch_up import CatchUp
-from amb_controller.design import design_for
 from amb_plant import Config, simulate
 from amb_plant.sim.imitated_pair import ImitatedPair
-from test_recovery import STRONG, recovered_from_record
+from test_recovery import STRONG, realtime_gains, recovered_from_record
 
 
 class Recorder:
@@ -52,13 +51,6 @@ def test_an_imitated_pair_that_answers_every_sample_on_time_is_the_headless_loop
     pair = ImitatedPair(laws.build(cfg), answered=1.0, lag=0, catch_up=8)
     imitated = simulate(cfg, pair)
     assert (imitated.rec == direct.rec).all() and pair.answers == direct.summary()["ticks"]
-
-
-def realtime_gains(cfg: Config, delay: int) -> list[str]:
-    """The nominal (1 MN/m, 1000 N s/m) and recovery (1e4 N s/m) gains at 223.6 rad/s for ``delay`` ticks."""
-    g, r = design_for(cfg, 1e6, 1e3, 223.6, delay), design_for(cfg, 1e6, 1e4, 223.6, delay)
-    return [f"controller.kp={g.kp}", f"controller.kd={g.kd}", f"controller.recovery_kp={r.kp}",
-            f"controller.recovery_kd={r.kd}"]
 
 
 @pytest.mark.parametrize("seed", [1, 2, 3])

@@ -15,9 +15,11 @@ from amb_plant.bag import BagReader
 from amb_plant.nodes.experiment import realtime_scheduling, run_experiment
 from amb_plant.nodes.runtime import LAW_STATE_QOS
 from rostest import read_json, values_of, wait_exit
-from test_recovery import STRONG, free_orbit_start
+from test_recovery import STRONG, free_orbit_start, realtime_gains
 
 REC = ["controller.law=recovery"]
+# realtime: the gains designed for the command age the pair measures here (2 ticks, p99 5: docs/recovery.md)
+REC_RT = REC + realtime_gains(Config.load(STRONG), 3)
 REVOLUTIONS_5 = 5 * 2 * math.pi / 1000.0      # 31.4 ms: the issue's detection target
 WALL_ONLY = {"wall_time_s", "realtime_factor"}
 RECOVERY = ("first_contact_s", "contact_detected_s", "recovered_s", "recovery_outcome")
@@ -66,17 +68,23 @@ def test_internal_mode_recovery_equals_the_headless_run(in_domain):
 
 
 def not_the_designed_loop(s: dict) -> str:
-    """Why a realtime run may not recover: its timing (the law is designed for a 1-sample delay, every sample)."""
+    """Why a realtime run may not recover in time: its timing (the gains are designed for a 3-tick command age;
+    bursts of missed commands longer than a few ms let the strong AMB's 10 MN/m negative stiffness act)."""
     return (f"realtime timing {s.get('timing')}: {s.get('answered_share', 0) * 100:.0f} % of samples answered, "
-            f"command age p50 {s.get('command_age_p50_ticks')} ticks against the designed "
-            "controller.delay_samples = 1 (docs/recovery.md, 'Over ROS')")
+            f"command age p50 {s.get('command_age_p50_ticks')} / p99 {s.get('command_age_p99_ticks')} ticks, "
+            f"{s.get('late_share', 0) * 100:.2g} % of ticks late (docs/recovery.md, 'Over ROS')")
+
+
+def recovered_in_time(s: dict, detected: float) -> bool:
+    """The issue's target: recovered, within 0.5 s of the detection."""
+    return s["recovery_outcome"] == "recovered" and s["recovered_s"] - detected <= 0.5
 
 
 def test_realtime_recovery(in_domain, tmp_path, capsys):
     """Realtime (noisy on a shared 2-core machine): the law's detection within the 31 ms target of the first
     contact and the bag's recovery keys equal to the live ones are asserted; recovered is expected, and
     reported as an expected failure with the run's timing when this machine's timing does not allow it."""
-    cfg = Config.load(STRONG, REC)
+    cfg = Config.load(STRONG, REC_RT + ["sim.duration=1.0"])
     live = run_experiment(cfg, "realtime", bag=tmp_path / "rt")
     assert live["end"] == "completed"
     first, detected = live["first_contact_s"], live["contact_detected_s"]
@@ -88,7 +96,7 @@ def test_realtime_recovery(in_domain, tmp_path, capsys):
     got = analyze_bag(tmp_path / "rt").summary()
     for key in ("contact_detected_s", "recovery_outcome"):
         assert got[key] == live[key], key
-    if live["recovery_outcome"] != "recovered":
+    if not recovered_in_time(live, detected):
         pytest.xfail(not_the_designed_loop(live))
 
 
@@ -96,7 +104,7 @@ def test_a_shock_injected_into_a_levitated_rotor_in_realtime(procs, client, tmp_
     """Levitating in realtime, then a 0.3 m/s shock through ~/inject_shock (headless: recovered 25 ms after it):
     the law stays nominal until the contact and detects it within the target; recovered as above."""
     # 3 s of run: the parameter and service calls below take a second or more to be answered on a loaded machine
-    cfg = free_orbit_start(Config.load(STRONG, REC + ["sim.duration=3.0"]))
+    cfg = free_orbit_start(Config.load(STRONG, REC_RT + ["sim.duration=3.0"]))
     values = dict(cfg.items())
     plant = procs.node("plant", {**values, "mode": "realtime", "exit_at_end": True, **realtime_scheduling(),
                                  "summary_path": str(tmp_path / "plant.json")})     # as amb experiment runs it
@@ -129,5 +137,5 @@ def test_a_shock_injected_into_a_levitated_rotor_in_realtime(procs, client, tmp_
                      f"controller's first answers came late): not levitated when the shock came; "
                      + not_the_designed_loop(s))
     assert states[0]["t_s"] < s["first_contact_s"]     # nominal while levitated, up to the shock's contact
-    if s["recovery_outcome"] != "recovered":
+    if not recovered_in_time(s, first_detection):
         pytest.xfail(not_the_designed_loop(s))
