@@ -7,6 +7,7 @@
     .venv/bin/python docs/recovery_study.py grid --V 0.1,0.2,0.3
     .venv/bin/python docs/recovery_study.py realtime --seeds 5
     .venv/bin/python docs/recovery_study.py gains --delay 3
+    ROS_DOMAIN_ID=63 .venv/bin/python docs/recovery_study.py over-ros --runs 8    # realtime, on a quiet machine
     .venv/bin/python docs/recovery_study.py compensation --limit 2,2.5,3,4 --e 0.16e-3,0.2e-3,0.23e-3,0.26e-3
 
 Each sample runs under the nominal PID and under controller.law=recovery with the same inputs. "recovered"
@@ -217,27 +218,52 @@ REALTIME_LAGS = [1] * 16 + [2] * 2 + [3] + [4]     # command age p50 2, p99 5 ti
 
 def realtime(a) -> None:
     """The case study under the recovery law with a realtime pair's timing imitated headless
-    (amb_plant.sim.imitated_pair): answered share x command age, gains designed for 1-3 ticks, with and
-    without stepping the law through the missed samples."""
-    print("| answered | command age | gains designed for | catch-up | recovered (strict) within 0.5 s | "
-          "time to recover after detection [ms] | contact episodes |\n|---|---|---|---|---|---|---|")
+    (amb_plant.sim.imitated_pair): answered share x command age (x bursts of silence), gains designed for 1
+    or 3 ticks, with and without stepping the law through the missed samples."""
+    print("| answered | command age | silent bursts | gains designed for | catch-up | "
+          "recovered (strict) within 0.5 s | time to recover after detection [ms] | contact episodes |\n"
+          "|---|---|---|---|---|---|---|---|")
     base = Config.load(STRONG)
-    for answered, lag, age in ((1.0, 1, "2"), (0.93, REALTIME_LAGS, "2 (p99 5)"), (0.8, REALTIME_LAGS, "2 (p99 5)"),
-                               (0.7, 1, "2")):
-        for delay in (1, 3):
-            for catch_up in (0, 8):
-                cfg = Config.load(STRONG, ["controller.law=recovery", f"sim.duration={a.duration}"]
-                                  + gains_for(base, delay) + EXTRA)
-                times, eps = [], []
-                for seed in range(1, a.seeds + 1):
-                    law = laws.build(cfg)
-                    r = simulate(cfg, ImitatedPair(law, answered=answered, lag=lag, seed=seed, catch_up=catch_up))
-                    times.append(recovered_time(r, cfg["c_r"]) - law.status()["first_contact_detected_s"])
-                    eps.append(r.summary()["contact_episodes"])
-                ok = [t for t in times if t <= 0.5]
-                span = f"{min(ok) * 1e3:.0f}-{max(ok) * 1e3:.0f}" if ok else ""
-                print(f"| {answered:g} | {age} | {delay} | {'yes' if catch_up else 'no'} | {len(ok)} of {len(times)} | "
-                      f"{span} | {min(eps)}-{max(eps)} |", flush=True)
+    cases = [(1.0, 1, "2", None), (0.93, REALTIME_LAGS, "2 (p99 5)", None), (0.8, REALTIME_LAGS, "2 (p99 5)", None),
+             (0.7, 1, "2", None), (0.9, REALTIME_LAGS, "2 (p99 5)", (10.0, 5, 15)),
+             (0.9, REALTIME_LAGS, "2 (p99 5)", (30.0, 5, 46))]
+    for answered, lag, age, bursts in cases:
+        for delay, catch_up in ((1, 0), (1, 8), (3, 0), (3, 8)):
+            if bursts is not None and (delay, catch_up) != (3, 8):
+                continue
+            cfg = Config.load(STRONG, ["controller.law=recovery", f"sim.duration={a.duration}"]
+                              + gains_for(base, delay) + EXTRA)
+            times, eps = [], []
+            for seed in range(1, a.seeds + 1):
+                law = laws.build(cfg)
+                r = simulate(cfg, ImitatedPair(law, answered=answered, lag=lag, seed=seed, catch_up=catch_up,
+                                               bursts=bursts))
+                times.append(recovered_time(r, cfg["c_r"]) - law.status()["first_contact_detected_s"])
+                eps.append(r.summary()["contact_episodes"])
+            ok = [t for t in times if t <= 0.5]
+            span = f"{min(ok) * 1e3:.0f}-{max(ok) * 1e3:.0f}" if ok else ""
+            silent = f"{bursts[0]:g}/s, {bursts[1]}-{bursts[2]} ticks" if bursts else "none"
+            print(f"| {answered:g} | {age} | {silent} | {delay} | {'yes' if catch_up else 'no'} | {len(ok)} of "
+                  f"{len(times)} | {span} | {min(eps)}-{max(eps)} |", flush=True)
+
+
+def over_ros(a) -> None:
+    """The case study under the recovery law in real time over ROS (amb experiment --mode realtime), with the
+    gains designed for a 3-tick command age, run after run; the timing each run had beside its result."""
+    from amb_plant.nodes.experiment import run_experiment
+
+    print("| run | outcome | episodes | peak [kN] | detected [ms] | recovered (strict) [ms after detection] | "
+          "timing | answered | command age p50 / p99 | late ticks |\n|---|---|---|---|---|---|---|---|---|---|")
+    cfg = Config.load(STRONG, ["controller.law=recovery", f"sim.duration={a.duration}"]
+                      + gains_for(Config.load(STRONG), 3) + EXTRA)
+    for i in range(1, a.runs + 1):
+        s = run_experiment(cfg, "realtime", bag=f"{a.bag}_{i}" if a.bag else None)
+        det, rec = s["contact_detected_s"], s["recovered_s"]
+        after = f"{(rec - det) * 1e3:.0f}" if rec is not None and det is not None else "not recovered"
+        print(f"| {i} | {s['outcome']} | {s['contact_episodes']} | {s['peak_contact_force_N'] / 1e3:.1f} | "
+              f"{det * 1e3 if det is not None else math.nan:.1f} | {after} | {s['timing']} | "
+              f"{s['answered_share'] * 100:.0f} % | {s['command_age_p50_ticks']:g} / {s['command_age_p99_ticks']:g} | "
+              f"{s['late_share'] * 100:.2g} % |", flush=True)
 
 
 def compensation(a) -> None:
@@ -290,6 +316,10 @@ def main() -> None:
     rt = sub.add_parser("realtime")
     rt.add_argument("--seeds", type=int, default=5)
     rt.add_argument("--duration", type=float, default=1.0)
+    ro = sub.add_parser("over-ros")
+    ro.add_argument("--runs", type=int, default=8)
+    ro.add_argument("--duration", type=float, default=1.0)
+    ro.add_argument("--bag", default="", help="record each run to BAG_<run> (costs the loop CPU on 2 cores)")
     gs = sub.add_parser("gains")
     gs.add_argument("--delay", type=int, default=3)
     h = sub.add_parser("compensation")
@@ -299,7 +329,8 @@ def main() -> None:
     a = p.parse_args()
     EXTRA[:] = a.set
     {"uncertain": uncertain, "capacity": capacity, "false-triggers": false_triggers,
-     "compensation": compensation, "checks": checks, "grid": grid, "realtime": realtime, "gains": gains}[a.what](a)
+     "compensation": compensation, "checks": checks, "grid": grid, "realtime": realtime, "gains": gains,
+     "over-ros": over_ros}[a.what](a)
 
 
 if __name__ == "__main__":

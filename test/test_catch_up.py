@@ -73,3 +73,15 @@ def test_bad_timing_is_refused():
         ImitatedPair(law, answered=0.0)
     with pytest.raises(ValueError, match="lag"):
         ImitatedPair(law, answered=0.5, lag=[-1])
+
+
+def test_bursts_of_silence_take_the_share_a_renewal_process_gives():
+    """Bursts of L ticks starting at rate r per second (only outside a burst), every other sample answered:
+    the answered share is 1 / (1 + r L / rate_hz), by the renewal-reward theorem."""
+    cfg = Config.load(STRONG, ["controller.law=pid", "sim.duration=2.0", "initial.x_r=0", "initial.speed=0",
+                               "rotor.eccentricity=0"])
+    pair = ImitatedPair(Recorder(), answered=1.0, seed=5, bursts=(100.0, 10, 10))
+    simulate(cfg, pair)
+    assert pair.answers / 20000 == pytest.approx(1 / (1 + 100 * 10 / 1e4), abs=0.01)
+    with pytest.raises(ValueError, match="bursts"):
+        ImitatedPair(Recorder(), answered=1.0, bursts=(10.0, 5, 2))

@@ -11,7 +11,10 @@ for run reproducibly, before it meets DDS:
   answer); the plant holds the command of the newest sample among those that have arrived, as the
   realtime plant does (a command older than the one held is dropped);
 - with ``catch_up`` > 0 the law is stepped through the samples it missed (amb_controller.catch_up), as the
-  controller node does by default.
+  controller node does by default;
+- ``bursts = (rate, shortest, longest)``: at ``rate`` per second of simulated time a run of ``shortest`` to
+  ``longest`` ticks answers nothing, as when the realtime plant falls behind and runs its late ticks back to
+  back (measured here: 31 such runs a second, 7 ticks long at the median, 46 at p90, in a degraded run).
 """
 
 from __future__ import annotations
@@ -27,13 +30,17 @@ class ImitatedPair:
     """``__call__(sample) -> (V_cx, V_cy)`` [V]: ``law`` answering with the timing of a realtime pair."""
 
     def __init__(self, law: Law, *, answered: float, lag: int | Sequence[int] = 0, seed: int = 0,
-                 catch_up: int = 0):
+                 catch_up: int = 0, bursts: tuple[float, int, int] | None = None, rate_hz: float = 1e4):
         if not 0.0 < answered <= 1.0:
             raise ValueError(f"answered = {answered!r} is out of range: allowed (0, 1]")
         lags = [lag] if isinstance(lag, int) else list(lag)
         if not lags or min(lags) < 0:
             raise ValueError(f"lag = {lag!r} is out of range: allowed ticks >= 0 (an int or a non-empty sequence)")
+        if bursts is not None and not (bursts[0] >= 0.0 and 1 <= bursts[1] <= bursts[2]):
+            raise ValueError(f"bursts = {bursts!r} is out of range: allowed (rate >= 0 /s, "
+                             "1 <= shortest <= longest ticks)")
         self.law, self.answered, self.lags = law, float(answered), lags
+        self.bursts, self.rate_hz, self._silent = bursts, rate_hz, 0
         self.rng = np.random.default_rng(seed)
         self.catch_up = CatchUp(catch_up)
         self.pending: list[tuple[int, int, tuple[float, float]]] = []    # (arrival tick, sample tick, command)
@@ -42,7 +49,11 @@ class ImitatedPair:
 
     def __call__(self, sample) -> tuple[float, float]:
         k = sample.tick
-        if self.rng.random() < self.answered:
+        if self.bursts is not None and self._silent == 0 and self.rng.random() < self.bursts[0] / self.rate_hz:
+            self._silent = int(self.rng.integers(self.bursts[1], self.bursts[2] + 1))
+        if self._silent:
+            self._silent -= 1
+        elif self.rng.random() < self.answered:
             cmd = self.catch_up.step(self.law, k, sample.x, sample.y, sample.spin_angle)
             lag = self.lags[0] if len(self.lags) == 1 else int(self.rng.choice(self.lags))
             self.pending.append((k + lag, k, cmd))
