@@ -52,6 +52,8 @@ docs: demo setup-view browser
 	cp out/beta135.png docs/img/ros_beta135.png
 	cp out/beta-135.png docs/img/ros_beta-135.png
 	cp out/fig4_contact_force.png out/fig5_flash.png docs/img/
+	$(BIN)/amb sim --config config/strong_amb.yaml --set controller.law=recovery --plot out/recovery.png > /dev/null
+	cp out/recovery_recovery.png docs/img/recovery_case_study.png
 	$(BIN)/python docs/rolling_table.py
 	$(BIN)/python docs/foxglove_layout.py
 	AMB_VIEW_SCREENSHOT=docs/img/view_case_study.png $(BIN)/python -m pytest -q test/test_view.py -k browser

@@ -20,6 +20,7 @@ from amb_plant.model.thermal import flash_temperature
 
 ROOT = Path(__file__).resolve().parent.parent
 CASE = "config/case_study.yaml"
+STRONG = "config/strong_amb.yaml"
 
 
 @cache
@@ -65,6 +66,10 @@ def values() -> dict[str, float | str]:
     v["flash_pe"] = f"{flash.peclet_bearing:.1e}".replace("e+0", "e").replace("e+", "e")
     v["flash_partition"] = flash.partition
     v["csv_columns"] = len(REC_COLUMNS)
+    rec = simulate(Config.load(ROOT / STRONG, ["controller.law=recovery"])).summary()
+    v["rec_detected_ms"] = (rec["contact_detected_s"] - rec["first_contact_s"]) * 1e3
+    v["rec_recovered_ms"] = (rec["recovered_s"] - rec["contact_detected_s"]) * 1e3
+    v["strong_steady_kN"] = simulate(Config.load(ROOT / STRONG)).summary()["steady_contact_force_N"] / 1e3
     return v
 
 
@@ -94,6 +99,9 @@ QUOTES = (
     ("docs/model.md", "| V = 0.3 m/s | {v3_steady_kN:.1f} kN, {v3_radius_mm:.2f} mm | {v3_stator_ms:.1f} ms |"),
     ("docs/model.md", "| mu = 0.3 (the paper's dry contact) | {mu3_steady_kN:.1f} kN, {mu3_radius_mm:.2f} mm | "
                       "{mu3_stator_ms:.1f} ms |"),
+    ("README.md", "touchdown {rec_detected_ms:.1f} ms after the first contact"),
+    ("README.md", "within c_r/2 for good {rec_recovered_ms:.1f} ms after the detection (the nominal law stays in a "
+                  "{strong_steady_kN:.1f} kN forward rub)"),
     ("docs/cli.md", "`--out` saves every tick ({csv_columns} columns; CSV header with units:"),
 )
 
