@@ -74,3 +74,14 @@ def design_for(cfg, stiffness: float, damping: float, omega: float, delay: int) 
     return design_pd(stiffness, damping, omega, lin.k_v, lin.k_s, ki=cfg["controller.ki"],
                      derivative_tau=cfg["controller.derivative_tau"], dt=1.0 / cfg["sim.rate_hz"],
                      u_max=cfg["amb.bias_voltage"], integral_limit=cfg["controller.integral_limit"], delay=delay)
+
+
+def recovery_settings(cfg, delay: int, *, stiffness: float = 1e6, damping: float = 1e3,
+                      recovery_damping: float = 1e4, omega: float = 223.6) -> dict[str, float]:
+    """controller.kp, kd, recovery_kp, recovery_kd (design_for) for a command acting ``delay`` samples after its
+    sample: the nominal gains for ``stiffness`` [N/m] and ``damping`` [N s/m] at ``omega`` [rad/s], the
+    recovery gains for the same stiffness and ``recovery_damping``, as config/strong_amb.yaml's are for 1."""
+    g = design_for(cfg, stiffness, damping, omega, delay)
+    r = design_for(cfg, stiffness, recovery_damping, omega, delay)
+    return {"controller.kp": g.kp, "controller.kd": g.kd, "controller.recovery_kp": r.kp,
+            "controller.recovery_kd": r.kd}

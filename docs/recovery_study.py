@@ -27,7 +27,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from amb_controller import laws  # noqa: E402
-from amb_controller.design import (design_for, design_pd, dynamic_stiffness, open_loop_gain,  # noqa: E402
+from amb_controller.design import (dynamic_stiffness, open_loop_gain, recovery_settings,  # noqa: E402
                                    synchronous_response)
 from amb_controller.pid import PIDGains  # noqa: E402
 from amb_plant import Config, simulate  # noqa: E402
@@ -132,14 +132,10 @@ def capacity(a) -> None:
     print(HEADER)
     for fsat in a.fsat:
         km = fsat * kf
-        lin = linearise(8e-4, km, kf, 10.0)
-        ki = 1e4 * 800 / lin.k_v
-        kw = dict(k_v=lin.k_v, k_s=lin.k_s, ki=ki, derivative_tau=5e-5, dt=1e-4, u_max=10.0, integral_limit=5.0,
-                  delay=1)
-        g, gr = design_pd(1e6, 1e3, 223.6, **kw), design_pd(1e6, a.damping, 223.6, **kw)
-        over = [f"amb.k_m={km}", f"amb.k_f={kf}", f"controller.kp={g.kp}", f"controller.kd={g.kd}",
-                f"controller.ki={ki}", f"controller.recovery_kp={gr.kp}", f"controller.recovery_kd={gr.kd}",
-                f"sim.duration={a.duration}"]
+        ki = 1e4 * 800 / linearise(8e-4, km, kf, 10.0).k_v
+        over = [f"amb.k_m={km}", f"amb.k_f={kf}", f"controller.ki={ki}", f"sim.duration={a.duration}"]
+        gains = recovery_settings(Config.load(STRONG, over), 1, recovery_damping=a.damping)
+        over += [f"{k}={v}" for k, v in gains.items()]
         rng = np.random.default_rng(7)
         pairs = [pair(STRONG, over + (draw(rng, km, kf) if i else [])) for i in range(a.samples)]
         print(f"| F_sat {fsat / 1e3:g} kN " + tally(pairs), flush=True)
@@ -203,10 +199,8 @@ def grid(a) -> None:
 
 
 def gains_for(cfg: Config, delay: int) -> list[str]:
-    """The nominal (1 MN/m, 1000 N s/m) and recovery (1e4 N s/m) gains at 223.6 rad/s for ``delay`` ticks."""
-    g, r = design_for(cfg, 1e6, 1e3, 223.6, delay), design_for(cfg, 1e6, 1e4, 223.6, delay)
-    return [f"controller.kp={g.kp:.6g}", f"controller.kd={g.kd:.6g}", f"controller.recovery_kp={r.kp:.6g}",
-            f"controller.recovery_kd={r.kd:.6g}"]
+    """--set items: design.recovery_settings for ``delay`` ticks, to 6 digits."""
+    return [f"{k}={v:.6g}" for k, v in recovery_settings(cfg, delay).items()]
 
 
 def gains(a) -> None:

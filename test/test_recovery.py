@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from amb_controller import laws
-from amb_controller.design import design_for, dynamic_stiffness, open_loop_gain, synchronous_response
+from amb_controller.design import dynamic_stiffness, open_loop_gain, recovery_settings, synchronous_response
 from amb_controller.pid import PIDGains
 from amb_controller.recovery import DETECTED, NOMINAL, RECOVERED, RECOVERING, RecoveryLaw
 from amb_plant import Config, simulate
@@ -32,10 +32,8 @@ def recovered_from_record(r, c_r: float) -> float:
 
 
 def realtime_gains(cfg: Config, delay: int) -> list[str]:
-    """The nominal (1 MN/m, 1000 N s/m) and recovery (1e4 N s/m) gains at 223.6 rad/s for ``delay`` ticks."""
-    g, r = design_for(cfg, 1e6, 1e3, 223.6, delay), design_for(cfg, 1e6, 1e4, 223.6, delay)
-    return [f"controller.kp={g.kp}", f"controller.kd={g.kd}", f"controller.recovery_kp={r.kp}",
-            f"controller.recovery_kd={r.kd}"]
+    """--set items: the gains of design.recovery_settings for ``delay`` ticks."""
+    return [f"{k}={v}" for k, v in recovery_settings(cfg, delay).items()]
 
 
 def run(cfg: Config):
