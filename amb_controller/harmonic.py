@@ -16,8 +16,9 @@ w = (P + 1) / (2 P) for P samples per update (the ramp's mean over the revolutio
 converges for 0 < alpha < 2. T is the open-loop gain matrix, a real 2x2
 map from (Re u, Im u) to (Re c, Im c); for an isotropic bearing it has the form [[a, -b], [b, a]] and is
 given as the complex number a + i b. For the system without contact T comes from
-linear theory (amb_controller.design.open_loop_gain). The iteration contracts by |1 - alpha T_true / T|
-per step, so it works while the true gain's phase stays within 90 deg of T's; in contact the phase of
+linear theory (amb_controller.design.open_loop_gain). With the true gain T_true in place of T the
+contraction per step is about |1 - alpha T_true / T| for small alpha, so it works while the true gain's
+phase stays within 90 deg of T's; in contact the phase of
 the response changes by more than 90 deg (the paper's warning) and the same law drives harder contact.
 """
 
