@@ -204,7 +204,7 @@ def gains_for(cfg: Config, delay: int) -> list[str]:
 
 
 def gains(a) -> None:
-    print(" ".join(f"--set {item}" for item in gains_for(Config.load(STRONG), a.delay)))
+    print(" ".join(f"--set {item}" for item in gains_for(Config.load(STRONG, EXTRA), a.delay)))
 
 
 REALTIME_LAGS = [1] * 16 + [2] * 2 + [3] + [4]     # command age p50 2, p99 5 ticks, as measured in realtime here
@@ -217,7 +217,7 @@ def realtime(a) -> None:
     print("| answered | command age | silent bursts | gains designed for | catch-up | "
           "recovered (strict) within 0.5 s | time to recover after detection [ms] | contact episodes |\n"
           "|---|---|---|---|---|---|---|---|")
-    base = Config.load(STRONG)
+    base = Config.load(STRONG, EXTRA)      # the gains are designed for the AMB --set gives
     cases = [(1.0, 1, "2", None), (0.93, REALTIME_LAGS, "2 (p99 5)", None), (0.8, REALTIME_LAGS, "2 (p99 5)", None),
              (0.7, 1, "2", None), (0.9, REALTIME_LAGS, "2 (p99 5)", (10.0, 5, 15)),
              (0.9, REALTIME_LAGS, "2 (p99 5)", (30.0, 5, 46))]
@@ -249,7 +249,7 @@ def over_ros(a) -> None:
     print("| run | outcome | episodes | peak [kN] | detected [ms] | recovered (strict) [ms after detection] | "
           "timing | answered | command age p50 / p99 | late ticks |\n|---|---|---|---|---|---|---|---|---|---|")
     cfg = Config.load(STRONG, ["controller.law=recovery", f"sim.duration={a.duration}"]
-                      + gains_for(Config.load(STRONG), 3) + EXTRA)
+                      + gains_for(Config.load(STRONG, EXTRA), 3) + EXTRA)
     for i in range(1, a.runs + 1):
         s = run_experiment(cfg, "realtime", bag=f"{a.bag}_{i}" if a.bag else None)
         det, rec = s["contact_detected_s"], s["recovered_s"]
