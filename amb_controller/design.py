@@ -68,9 +68,9 @@ def open_loop_gain(gains: PIDGains, k_v: float, k_s: float, mass: float, omega: 
 def design_for(cfg, stiffness: float, damping: float, omega: float, delay: int) -> PIDGains:
     """design_pd for the AMB, integral gain, filter, rate and clamps of an amb_plant Config, for a command that
     acts ``delay`` samples after its sample (the designed delay, or the command age a realtime pair measures)."""
-    from amb_plant.model.magnetic import linearise
+    from amb_plant.model.magnetic import linearise_config
 
-    lin = linearise(cfg["c_m"], cfg["amb.k_m"], cfg["amb.k_f"], cfg["amb.bias_voltage"])
+    lin = linearise_config(cfg)
     return design_pd(stiffness, damping, omega, lin.k_v, lin.k_s, ki=cfg["controller.ki"],
                      derivative_tau=cfg["controller.derivative_tau"], dt=1.0 / cfg["sim.rate_hz"],
                      u_max=cfg["amb.bias_voltage"], integral_limit=cfg["controller.integral_limit"], delay=delay)

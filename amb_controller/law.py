@@ -22,11 +22,11 @@ class AMBController:
     def from_config(cls, cfg, gain: complex | None = None) -> "AMBController":
         """From an amb_plant Config; the harmonic update uses ``gain`` [m/V] or, by default, the open-loop
         gain of the system without contact at rotor.speed (design.open_loop_gain)."""
-        from amb_plant.model.magnetic import linearise
+        from amb_plant.model.magnetic import linearise_config
 
         gains = PIDGains.from_config(cfg)
         if gain is None:
-            lin = linearise(cfg["c_m"], cfg["amb.k_m"], cfg["amb.k_f"], cfg["amb.bias_voltage"])
+            lin = linearise_config(cfg)
             gain = open_loop_gain(gains, lin.k_v, lin.k_s, cfg["m_r"], cfg["Omega"], cfg["controller.delay_samples"])
         period = cfg["controller.harmonic_period"] or revolution_samples(cfg["Omega"], gains.dt)
         comp = SynchronousCompensator(gain, cfg["controller.harmonic_gain"], period,

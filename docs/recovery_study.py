@@ -31,7 +31,7 @@ from amb_controller.design import (dynamic_stiffness, open_loop_gain, recovery_s
                                    synchronous_response)
 from amb_controller.pid import PIDGains  # noqa: E402
 from amb_plant import Config, simulate  # noqa: E402
-from amb_plant.model.magnetic import linearise  # noqa: E402
+from amb_plant.model.magnetic import linearise, linearise_config  # noqa: E402
 from amb_plant.sim.imitated_pair import ImitatedPair  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -142,7 +142,7 @@ def capacity(a) -> None:
 
 
 def free_orbit_start(cfg: Config) -> Config:
-    lin = linearise(cfg["c_m"], cfg["amb.k_m"], cfg["amb.k_f"], cfg["amb.bias_voltage"])
+    lin = linearise_config(cfg)
     D = dynamic_stiffness(PIDGains.from_config(cfg), lin.k_v, lin.k_s, cfg["Omega"], cfg["controller.delay_samples"])
     X = synchronous_response(cfg["m_r"], cfg["e"], cfg["Omega"], cfg["phi"], D)
     return cfg.with_values({"x_r0": X.real, "y_r0": X.imag, "V": abs(X) * cfg["Omega"],
@@ -271,11 +271,10 @@ def compensation(a) -> None:
                                                         f"sim.duration={a.duration}"] + EXTRA))
             r = simulate(cfg, laws.build(cfg))
             rad = np.hypot(r["x_r"], r["y_r"])
-            lin = linearise(cfg["c_m"], cfg["amb.k_m"], cfg["amb.k_f"], cfg["amb.bias_voltage"])
-            g = PIDGains.from_config(cfg)
-            D = dynamic_stiffness(g, lin.k_v, lin.k_s, cfg["Omega"], cfg["controller.delay_samples"])
-            c0 = abs(synchronous_response(cfg["m_r"], e, cfg["Omega"], cfg["phi"], D))
-            T = abs(open_loop_gain(g, lin.k_v, lin.k_s, cfg["m_r"], cfg["Omega"], cfg["controller.delay_samples"]))
+            lin = linearise_config(cfg)
+            c0 = math.hypot(cfg["x_r0"], cfg["y_r0"])        # free_orbit_start's linear orbit
+            T = abs(open_loop_gain(PIDGains.from_config(cfg), lin.k_v, lin.k_s, cfg["m_r"], cfg["Omega"],
+                                   cfg["controller.delay_samples"]))
             tail = rad[r["t"] > r["t"][-1] - 0.1].max()
             print(f"| {limit:g} | {e * 1e3:g} | {r.summary()['outcome']} | {rad.max() * 1e3:.3f} | {tail * 1e3:.3f} | "
                   f"{max(c0 - limit * T, 0.0) * 1e3:.3f} |", flush=True)

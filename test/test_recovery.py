@@ -13,7 +13,7 @@ from amb_controller.design import dynamic_stiffness, open_loop_gain, recovery_se
 from amb_controller.pid import PIDGains
 from amb_controller.recovery import DETECTED, NOMINAL, RECOVERED, RECOVERING, RecoveryLaw
 from amb_plant import Config, simulate
-from amb_plant.model.magnetic import linearise
+from amb_plant.model.magnetic import linearise_config
 from amb_plant.params import BY_KEY
 
 STRONG = "config/strong_amb.yaml"
@@ -54,7 +54,7 @@ def test_strong_amb_pid_is_the_redesigned_one():
     """config/strong_amb.yaml: the PID gives the case study's 1 MN/m and 1000 N s/m at 223.6 rad/s on the
     20 kN AMB, and the recovery gains ten times the damping at the same stiffness."""
     cfg = Config.load(STRONG)
-    lin = linearise(cfg["c_m"], cfg["amb.k_m"], cfg["amb.k_f"], cfg["amb.bias_voltage"])
+    lin = linearise_config(cfg)
     assert lin.saturation_force == pytest.approx(2e4)
     g = PIDGains.from_config(cfg)
     d = dynamic_stiffness(g, lin.k_v, lin.k_s, 223.6, cfg["controller.delay_samples"])
@@ -86,7 +86,7 @@ def test_case_study_rub_is_detected_and_recovered_with_the_strong_amb():
 
 def free_orbit_start(cfg: Config) -> Config:
     """Levitating on the linear unbalance orbit of the nominal gains: no transient, no contact."""
-    lin = linearise(cfg["c_m"], cfg["amb.k_m"], cfg["amb.k_f"], cfg["amb.bias_voltage"])
+    lin = linearise_config(cfg)
     D = dynamic_stiffness(PIDGains.from_config(cfg), lin.k_v, lin.k_s, cfg["Omega"], cfg["controller.delay_samples"])
     X = synchronous_response(cfg["m_r"], cfg["e"], cfg["Omega"], cfg["phi"], D)
     return cfg.with_values({"x_r0": X.real, "y_r0": X.imag, "V": abs(X) * cfg["Omega"],
@@ -162,7 +162,7 @@ def test_the_e_tail_recovers_within_c_r_over_2_only_with_the_unbalance_compensat
     compensated rotor) is recovered within 0.5 s of the detection with the compensation, never without."""
     over = ["controller.law=recovery", "sim.duration=1.0", "rotor.eccentricity=2.5e-4"] + shock
     cfg = Config.load(STRONG, over)
-    lin = linearise(cfg["c_m"], cfg["amb.k_m"], cfg["amb.k_f"], cfg["amb.bias_voltage"])
+    lin = linearise_config(cfg)
     g = PIDGains.from_config(cfg)
     D = dynamic_stiffness(g, lin.k_v, lin.k_s, cfg["Omega"], cfg["controller.delay_samples"])
     X = abs(synchronous_response(cfg["m_r"], cfg["e"], cfg["Omega"], cfg["phi"], D))

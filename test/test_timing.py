@@ -6,7 +6,7 @@ import pytest
 from amb_controller.design import dynamic_stiffness
 from amb_controller.pid import PIDGains
 from amb_plant import Config
-from amb_plant.model.magnetic import linearise
+from amb_plant.model.magnetic import linearise_config
 from amb_plant.hil.timing import KEEP_UP, VERDICT_LEVEL, Thresholds, verdict
 
 RATE = 1e4
@@ -83,7 +83,7 @@ def test_the_command_age_limits_follow_the_linearised_loop():
     held limit most of it remains."""
     cfg = Config.load("config/case_study.yaml")
     gains = PIDGains.from_config(cfg)
-    lin = linearise(cfg["c_m"], cfg["amb.k_m"], cfg["amb.k_f"], cfg["amb.bias_voltage"])
+    lin = linearise_config(cfg)
     mass, designed = cfg["m_r"], cfg["controller.delay_samples"]
 
     def damping(delay: int) -> float:

@@ -52,3 +52,8 @@ class Linearised(NamedTuple):
 def linearise(c_m: float, k_m: float, k_f: float, v_0: float) -> Linearised:
     """Analytic linearisation of eq 6 about z = 0, V_c = 0 (see module doc)."""
     return Linearised(4.0 * k_m * v_0 / c_m**2, 4.0 * k_m * v_0**2 / c_m**3, k_m / k_f)
+
+
+def linearise_config(cfg) -> Linearised:
+    """linearise at an amb_plant Config's c_m, amb.k_m, amb.k_f and amb.bias_voltage."""
+    return linearise(cfg["c_m"], cfg["amb.k_m"], cfg["amb.k_f"], cfg["amb.bias_voltage"])

@@ -18,7 +18,7 @@ from ..hil import messages as M
 from ..kernel import substeps as S
 from ..model.bearings import MODELS
 from ..model.contact import hertz_of
-from ..model.magnetic import linearise
+from ..model.magnetic import linearise_config
 from ..params import Config
 
 G0 = 9.80665  # standard gravity [m/s^2]
@@ -50,7 +50,7 @@ def _physics(cfg: Config) -> np.ndarray:
     p[L.DT] = 1.0 / cfg["sim.rate_hz"]
     p[L.INV_M_R], p[L.INV_M_B] = 1.0 / p[L.M_R], 1.0 / p[L.M_B]
     p[L.F_SAT], p[L.A_OVER_B] = p[L.K_M] / p[L.K_F], h.a_coef / h.b_coef
-    p[L.K_S] = linearise(cfg["c_m"], cfg["amb.k_m"], cfg["amb.k_f"], cfg["amb.bias_voltage"]).k_s
+    p[L.K_S] = linearise_config(cfg).k_s
     return p
 
 
